@@ -8,6 +8,7 @@ Prints JSON lines {"name": ..., "value": ...}.
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
@@ -16,7 +17,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -31,6 +31,44 @@ N_JOBS, N_CLIENTS = 1000, 20
 BODY = {"scenario": "weather-balloon-totex-1200", "thermal": False}
 
 
+def _cpu_s(pid: int) -> float:
+    """User+system CPU seconds of a process (Linux /proc; NaN elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def _flood(base: str) -> list[float]:
+    """N_CLIENTS concurrent clients (asyncio tasks, each with its own
+    connection), each posting its share back to back; per-request latency [ms].
+    One event loop rather than threads: 20 threads behind one GIL would add
+    their own switching delay to the measured tail."""
+    latencies = []
+
+    async def client(c: httpx.AsyncClient):
+        for _ in range(N_JOBS // N_CLIENTS):
+            t0 = time.perf_counter()
+            r = await c.post("/v1/simulations", json=BODY)
+            latencies.append((time.perf_counter() - t0) * 1000)
+            assert r.status_code == 202, r.text
+            if os.environ.get("LOAD_TRACE"):
+                print(f"{t0:.4f} {latencies[-1]:.1f}", file=sys.stderr)
+
+    # Open every client and its connection before the clock starts: creating
+    # an httpx client costs ~20 ms of CPU, which would land in the others' latency.
+    clients = [httpx.AsyncClient(base_url=base, timeout=60) for _ in range(N_CLIENTS)]
+    for c in clients:
+        await c.get("/health")
+    try:
+        await asyncio.gather(*(client(c) for c in clients))
+    finally:
+        for c in clients:
+            await c.aclose()
+    return latencies
+
+
 def main():
     tmp = tempfile.mkdtemp(prefix="stratoplan-load-")
     url = f"sqlite:///{tmp}/load.db"
@@ -40,7 +78,7 @@ def main():
         port = s.getsockname()[1]
     env = dict(os.environ, STRATOPLAN_DATABASE_URL=url, PYTHONPATH=str(ROOT))
     api = subprocess.Popen([sys.executable, "-m", "uvicorn", "--factory", "app.api.main:create_app", "--host", "127.0.0.1",
-                            "--port", str(port), "--log-level", "warning"], cwd=ROOT, env=env)
+                            "--port", str(port), "--log-level", "warning", *sys.argv[1:]], cwd=ROOT, env=env)
     worker = subprocess.Popen([sys.executable, "-m", "app.worker", "--poll-s", "0.02"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
     try:
@@ -61,27 +99,12 @@ def main():
                     print(json.dumps({"name": "end_to_end_single_ms", "value": round((time.perf_counter() - t0) * 1000, 1)}))
         worker.send_signal(signal.SIGTERM)  # measure the API alone while the flood arrives
         worker.wait(timeout=60)
-        latencies = []
-        lock = threading.Lock()
-        per_client = N_JOBS // N_CLIENTS
-
-        def client():
-            with httpx.Client(base_url=base, timeout=60) as c:
-                for _ in range(per_client):
-                    t0 = time.perf_counter()
-                    r = c.post("/v1/simulations", json=BODY)
-                    dt = (time.perf_counter() - t0) * 1000
-                    assert r.status_code == 202, r.text
-                    with lock:
-                        latencies.append(dt)
-
-        threads = [threading.Thread(target=client) for _ in range(N_CLIENTS)]
+        cpu0, api_cpu0 = time.process_time(), _cpu_s(api.pid)
         t0 = time.perf_counter()
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
+        latencies = asyncio.run(_flood(base))
         wall = time.perf_counter() - t0
+        print(json.dumps({"name": "submit_cpu_ms_per_request_api", "value": round((_cpu_s(api.pid) - api_cpu0) / N_JOBS * 1000, 2)}))
+        print(json.dumps({"name": "submit_cpu_ms_per_request_clients", "value": round((time.process_time() - cpu0) / N_JOBS * 1000, 2)}))
         latencies.sort()
         print(json.dumps({"name": "submit_p50_ms", "value": round(statistics.median(latencies), 1)}))
         print(json.dumps({"name": "submit_p99_ms", "value": round(latencies[int(0.99 * len(latencies)) - 1], 1)}))

@@ -38,6 +38,58 @@ def problem(status: int, title: str, detail: str, **extra) -> JSONResponse:
                         status_code=status, media_type=PROBLEM)
 
 
+class Guard:
+    """Pure ASGI middleware (cheaper per request than ``@app.middleware``):
+    413 for a declared body over the limit, 401 for a /v1 call without a key."""
+
+    def __init__(self, app, max_body_bytes: int, keys: frozenset[str]):
+        self.app, self.max_body_bytes, self.keys = app, max_body_bytes, keys
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        headers = {k: v for k, v in scope["headers"] if k in (b"content-length", b"authorization", b"x-api-key")}
+        size = headers.get(b"content-length", b"").decode("latin-1")
+        if size.isdigit() and int(size) > self.max_body_bytes:
+            response = problem(413, "Payload Too Large", f"the body is {size} bytes; the limit is {self.max_body_bytes}")
+            return await response(scope, receive, send)
+        if self.keys and scope["path"].startswith("/v1"):
+            auth = headers.get(b"authorization", b"").decode("latin-1")
+            key = auth[7:] if auth.lower().startswith("bearer ") else headers.get(b"x-api-key", b"").decode("latin-1")
+            if key not in self.keys:
+                response = problem(401, "Unauthorized", "an API key is required (Authorization: Bearer KEY or X-API-Key)")
+                return await response(scope, receive, send)
+        if not size and dict(scope["headers"]).get(b"transfer-encoding", b"").lower() == b"chunked":
+            receive = await self._buffered(receive)
+            if receive is None:
+                response = problem(413, "Payload Too Large", f"the chunked body exceeds the limit of {self.max_body_bytes} bytes")
+                return await response(scope, receive, send)
+        return await self.app(scope, receive, send)
+
+    async def _buffered(self, receive):
+        """Read a chunked body up to the limit; a replaying receive, or None when over it."""
+        chunks, total, more = [], 0, True
+        while more:
+            message = await receive()
+            if message["type"] != "http.request":
+                return None
+            chunks.append(message.get("body", b""))
+            total += len(chunks[-1])
+            if total > self.max_body_bytes:
+                return None
+            more = message.get("more_body", False)
+        body, sent = b"".join(chunks), False
+
+        async def replay():
+            nonlocal sent
+            if sent:
+                return await receive()
+            sent = True
+            return {"type": "http.request", "body": body, "more_body": False}
+
+        return replay
+
+
 class SimulationCreate(BaseModel):
     """A prediction request: one of plan, plan_id, scenario; optionally a stored sounding."""
 
@@ -76,23 +128,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.engine = engine
 
-    def db():
+    async def db():
+        # async so FastAPI does not hop to the thread pool twice per request; a
+        # Session connects lazily, inside the (threaded) endpoint that uses it.
         with factory() as s:
             yield s
 
     DB = Annotated[Session, Depends(db)]
 
-    @app.middleware("http")
-    async def guard(request: Request, call_next):
-        size = request.headers.get("content-length")
-        if size and size.isdigit() and int(size) > settings.max_body_bytes:
-            return problem(413, "Payload Too Large", f"the body is {size} bytes; the limit is {settings.max_body_bytes}")
-        if settings.keys and request.url.path.startswith("/v1"):
-            auth = request.headers.get("authorization", "")
-            key = auth[7:] if auth.lower().startswith("bearer ") else request.headers.get("x-api-key")
-            if key not in settings.keys:
-                return problem(401, "Unauthorized", "an API key is required (Authorization: Bearer KEY or X-API-Key)")
-        return await call_next(request)
+    app.add_middleware(Guard, max_body_bytes=settings.max_body_bytes, keys=frozenset(settings.keys))
 
     @app.exception_handler(RequestValidationError)
     async def invalid(_request, exc: RequestValidationError):
@@ -175,14 +219,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return json.loads(scenarios.load_plan(name).model_dump_json())
 
     @v1.post("/simulations", status_code=202, summary="Queue a prediction")
-    def post_simulation(body: SimulationCreate, response: Response, session: DB,
+    async def post_simulation(body: SimulationCreate, session: DB,
                         idempotency_key: str | None = Header(None, alias="Idempotency-Key")):
+        # On the event loop, not the thread pool: the work is ~1 ms of CPU plus
+        # one short insert (SQLite: serialised in-process by write_lock), and
+        # the thread hop doubled the submit latency under load (make bench).
         row, created = svc.submit(session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
                                   sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key)
-        response.headers["Location"] = f"/v1/simulations/{row.id}"
-        if not created:
-            response.status_code = 200
-        return _simulation_json(row, session.get(ResultRow, row.id))
+        return JSONResponse(_simulation_json(row, None if created else session.get(ResultRow, row.id)),
+                            status_code=202 if created else 200, headers={"Location": f"/v1/simulations/{row.id}"})
 
     @v1.get("/simulations", summary="Predictions, newest first")
     def list_simulations(session: DB, status: str | None = Query(None, description="Filter by job state"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from importlib import resources
 from pathlib import Path
@@ -12,9 +13,29 @@ from app.errors import PlanError, ScenarioNotFound
 from app.schemas.plan import LaunchPlan
 
 
+@functools.lru_cache(maxsize=1)
+def _bundled() -> tuple[str, ...]:
+    return tuple(sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".json")))
+
+
 def bundled_names() -> list[str]:
     """Names of the bundled scenarios, sorted."""
-    return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".json"))
+    return list(_bundled())
+
+
+@functools.lru_cache(maxsize=64)
+def bundled_plan_json(name: str) -> str:
+    """A bundled scenario, validated, as canonical plan JSON (read once per
+    process). Only bundled names: a service must never read a path it is given.
+
+    Raises
+    ------
+    ScenarioNotFound
+        For a name that is not bundled.
+    """
+    if name not in _bundled():
+        raise ScenarioNotFound(f"no bundled scenario {name!r} (bundled: {', '.join(_bundled())})")
+    return load_plan(name).model_dump_json()
 
 
 def _read_text(name_or_path: str) -> tuple[str, str]:

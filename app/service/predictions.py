@@ -3,25 +3,27 @@
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import traceback
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import insert, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.errors import PlanError, StratoplanError
 from app.export.tables import json_safe as _clean
 from app.export.tables import pack_tables, trajectory_tables
-from app.scenarios import load_plan
+from app.scenarios import bundled_plan_json
 from app.schemas.plan import LaunchPlan
 from app.service import plans as P
 from app.service.verdict import evaluate
 from app.soundings import Sounding, read_sounding
 from app.store import queue
-from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow
+from app.store.db import write_lock
+from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow, utcnow
 
 _SOUNDING_ARRAYS = ("height_m", "pressure_Pa", "temperature_K", "dewpoint_K", "wind_speed_m_s", "wind_direction_deg",
                     "wind_u_m_s", "wind_v_m_s")
@@ -69,10 +71,15 @@ def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
     return row
 
 
+# Core insert with bound parameters: compiled once, cached, no ORM unit of work.
+_INSERT_SIMULATION = insert(SimulationRow.__table__).returning(SimulationRow.__table__.c.id)
+
+
 def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | None = None, scenario: str | None = None,
            sounding_id: int | None = None, thermal: bool | None = None, idempotency_key: str | None = None) -> tuple[SimulationRow, bool]:
     """Store the request and enqueue it in one transaction. Returns (row, created);
-    a repeated Idempotency-Key returns the first job."""
+    a repeated Idempotency-Key returns the first job. ``scenario`` names a
+    bundled plan only (never a path)."""
     if idempotency_key:
         existing = session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == idempotency_key)).scalar_one_or_none()
         if existing is not None:
@@ -81,21 +88,36 @@ def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | N
     if sum(given) != 1:
         raise PlanError("plan", "give exactly one of plan, plan_id, scenario")
     if plan_id is not None:
-        plan = LaunchPlan.model_validate(get(session, PlanRow, plan_id).body)
+        body = LaunchPlan.model_validate(get(session, PlanRow, plan_id).body).model_dump_json()
     elif scenario is not None:
-        plan = load_plan(scenario)
+        body = bundled_plan_json(scenario)
+    else:
+        body = plan.model_dump_json()
     if sounding_id is not None:
         get(session, SoundingRow, sounding_id)
-    P.build_system(plan, P.build_environment(plan))  # fail now, with the field, not later in the worker
-    row = SimulationRow(plan=json.loads(plan.model_dump_json()), sounding_id=sounding_id,
-                        thermal=plan.options.thermal if thermal is None else thermal, idempotency_key=idempotency_key)
-    session.add(row)
+    check_buildable(body)  # fail now, with the field, not later in the worker
+    plan_data = json.loads(body)
+    values = {"plan": plan_data, "sounding_id": sounding_id, "idempotency_key": idempotency_key, "status": "queued",
+              "thermal": plan_data["options"]["thermal"] if thermal is None else thermal, "created_at": utcnow(),
+              "attempts": 0, "progress": 0.0}
     try:
-        session.commit()
+        with write_lock(session):
+            new_id = session.connection().execute(_INSERT_SIMULATION, values).scalar_one()
+            session.commit()
     except IntegrityError:  # a concurrent request with the same key won
         session.rollback()
         return session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == idempotency_key)).scalar_one(), False
-    return row, True
+    return SimulationRow(id=new_id, **values), True
+
+
+@functools.lru_cache(maxsize=512)
+def check_buildable(plan_json: str) -> None:
+    """Build the physics system of a plan (its fills solved) and raise the
+    PlanError naming the field if it cannot be built. A pure function of the
+    plan, so a plan resubmitted every morning is checked once per process
+    (an exception is not cached: a bad plan is checked again each time)."""
+    plan = LaunchPlan.model_validate_json(plan_json)
+    P.build_system(plan, P.build_environment(plan))
 
 
 def run(session: Session, job: SimulationRow) -> ResultRow:

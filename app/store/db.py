@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import threading
+import weakref
 from pathlib import Path
 
 from sqlalchemy import create_engine, event
 from sqlalchemy.engine import Engine
-from sqlalchemy.orm import sessionmaker
+from sqlalchemy.orm import Session, sessionmaker
 
 
 def make_engine(url: str) -> Engine:
@@ -26,6 +29,21 @@ def make_engine(url: str) -> Engine:
             cur.close()
 
     return engine
+
+
+def write_lock(session: Session):
+    """A context manager that serialises this process's write transactions on
+    a SQLite engine (SQLite has one writer; threads that collide fall into its
+    busy handler, which sleeps in steps of up to 100 ms). A no-op elsewhere."""
+    engine = session.get_bind()
+    if engine.dialect.name != "sqlite":
+        return contextlib.nullcontext()
+    with _LOCKS_GUARD:
+        return _WRITE_LOCKS.setdefault(engine, threading.Lock())
+
+
+_WRITE_LOCKS: "weakref.WeakKeyDictionary[Engine, threading.Lock]" = weakref.WeakKeyDictionary()
+_LOCKS_GUARD = threading.Lock()
 
 
 def make_sessionmaker(engine: Engine) -> sessionmaker:

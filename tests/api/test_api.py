@@ -1,9 +1,12 @@
 """The HTTP API end to end: sounding in, prediction queued, worker runs it,
 verdict and trajectory out; errors as problem details naming the field."""
 
+from pathlib import Path
+
 import pytest
 from fastapi.testclient import TestClient
 
+from app import scenarios
 from app.api.main import create_app
 from app.service import predictions as svc
 from app.settings import Settings
@@ -77,6 +80,10 @@ def test_bad_input_is_problem_details_naming_the_field(env):
     assert r.status_code == 422 and r.json()["line"] == 3
     assert client.get("/v1/simulations/999").status_code == 404
     assert client.post("/v1/simulations", json={"scenario": "no-such"}).status_code == 404
+    # The CLI reads plan files by path; the API must not read a path it is given.
+    path = str(Path(scenarios.__file__).parent / "paper-exp1-dual.json")
+    r = client.post("/v1/simulations", json={"scenario": path})
+    assert r.status_code == 404 and "no bundled scenario" in r.json()["detail"]
 
 
 def test_cancel_and_conflicts(env):
@@ -97,6 +104,8 @@ def test_api_keys_and_body_limit(tmp_path):
     assert client.get("/v1/scenarios", headers={"Authorization": "Bearer s3cret"}).status_code == 200
     assert client.get("/v1/scenarios", headers={"X-API-Key": "s3cret"}).status_code == 200
     assert client.post("/v1/soundings", content=b"x" * 2000, headers={"X-API-Key": "s3cret"}).status_code == 413
+    chunked = client.post("/v1/soundings", content=iter([b"x" * 600, b"x" * 600]), headers={"X-API-Key": "s3cret"})
+    assert chunked.status_code == 413 and "chunked" in chunked.json()["detail"]
     assert client.get("/health").json()["database"] == "ok"
 
 
