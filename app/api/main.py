@@ -12,7 +12,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
@@ -21,7 +21,10 @@ from app.errors import PlanError, ScenarioNotFound, StratoplanError
 from app.export.kml import kml_text
 from app.export.plot import plot_png
 from app.export.tables import csv_text, geojson, unpack_tables
+from app.schemas.ensemble import EnsembleSpec
 from app.schemas.plan import LaunchPlan
+from app.schemas.study import StudyParameter, StudySpec
+from app.service import studies
 from app.service import predictions as svc
 from app.settings import Settings
 from app.soundings import SoundingError
@@ -31,11 +34,25 @@ from app.store.migrate import require_current
 from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow, WorkerRow
 
 PROBLEM = "application/problem+json"
+SIMULATION_KINDS = ("flight", "ensemble")
+
+
+class Conflict(StratoplanError):
+    """The resource is not in a state that has this (e.g. no result yet)."""
 
 
 def problem(status: int, title: str, detail: str, **extra) -> JSONResponse:
     return JSONResponse({"type": "about:blank", "title": title, "status": status, "detail": detail, **extra},
                         status_code=status, media_type=PROBLEM)
+
+
+class StudySpecFields(BaseModel):
+    """The optional spec fields of a study request (a preset fills them)."""
+
+    parameters: list[StudyParameter] | None = Field(None, description="One or two swept inputs (paths into the plan)")
+    metrics: list[str] | None = Field(None, description="Metrics per point", examples=[["time_to_float_s"]])
+    mode: str | None = Field(None, description="flight (a full flight per point) or equilibrium (float solver only)",
+                             examples=["flight"])
 
 
 class Guard:
@@ -91,29 +108,89 @@ class Guard:
 
 
 class SimulationCreate(BaseModel):
-    """A prediction request: one of plan, plan_id, scenario; optionally a stored sounding."""
+    """A prediction request: one of plan, plan_id, scenario; optionally a stored
+    sounding; optionally a Monte Carlo ensemble around the plan."""
 
     plan: LaunchPlan | None = Field(None, description="An inline launch plan")
     plan_id: int | None = Field(None, description="A stored plan's id", examples=[1])
     scenario: str | None = Field(None, description="A bundled scenario's name", examples=["paper-exp1-dual"])
-    sounding_id: int | None = Field(None, description="A stored sounding to fly through; none: the plan's atmosphere")
-    thermal: bool | None = Field(None, description="Thermal model on/off; default: the plan's option")
+    sounding_id: int | None = Field(None, description="A stored sounding to fly through; none: the plan's atmosphere",
+                                    examples=[1])
+    thermal: bool | None = Field(None, description="Thermal model on/off; default: the plan's option", examples=[True])
+    ensemble: EnsembleSpec | None = Field(None, description="Run a Monte Carlo ensemble of the plan (its members "
+                                          "and spreads); the result gains an 'ensemble' object")
 
-    model_config = {"json_schema_extra": {"examples": [{"scenario": "paper-exp1-dual", "thermal": True}]}}
+    model_config = {"json_schema_extra": {"examples": [
+        {"scenario": "paper-exp1-dual", "thermal": True},
+        {"scenario": "weather-balloon-totex-1200", "thermal": False, "ensemble": {"members": 50, "seed": 1}},
+    ]}}
 
 
-def _simulation_json(row: SimulationRow, result: ResultRow | None) -> dict:
-    def ts(t):
-        return t.astimezone(timezone.utc).isoformat().replace("+00:00", "Z") if t else None
+class StudyCreate(StudySpecFields):
+    """A parameter study: a preset, or a base plan (one of plan, plan_id,
+    scenario) with its parameters and metrics."""
 
-    out = {
-        "id": row.id, "status": row.status, "progress": row.progress, "created_at": ts(row.created_at),
-        "started_at": ts(row.started_at), "finished_at": ts(row.finished_at), "attempts": row.attempts,
-        "error": row.error, "plan_name": row.plan.get("name"), "sounding_id": row.sounding_id, "thermal": row.thermal,
-        "links": {"self": f"/v1/simulations/{row.id}", "trajectory": f"/v1/simulations/{row.id}/trajectory"},
+    preset: str | None = Field(None, description="A named preset (GET /v1/studies/presets); its plan, parameters "
+                               "and metrics unless given here", examples=["paper-fig21-22-tow-ratio"])
+    plan: LaunchPlan | None = Field(None, description="An inline base plan")
+    plan_id: int | None = Field(None, description="A stored plan's id", examples=[1])
+    scenario: str | None = Field(None, description="A bundled scenario's name", examples=["paper-exp1-dual"])
+    sounding_id: int | None = Field(None, description="A stored sounding to fly through", examples=[1])
+    thermal: bool | None = Field(None, description="Thermal model on/off; default: the preset's or the plan's",
+                                 examples=[False])
+
+    model_config = {"extra": "forbid", "json_schema_extra": {"examples": [
+        {"preset": "paper-fig21-22-tow-ratio"},
+        {"scenario": "paper-exp1-dual", "thermal": False, "mode": "flight",
+         "parameters": [{"path": "stack.payload.mass_kg", "values": [0.5, 1.0, 1.5]}],
+         "metrics": ["time_to_float_s", "float_altitude_m"]},
+    ]}}
+
+    def spec(self) -> StudySpec | None:
+        if self.parameters is None and self.metrics is None:
+            return None
+        try:
+            return StudySpec(parameters=self.parameters or [], metrics=self.metrics or [], mode=self.mode or "flight")
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            field = ".".join(str(x) for x in err["loc"]) or ("metrics" if "metric" in err["msg"] else "parameters")
+            raise PlanError(field, err["msg"].removeprefix("Value error, ")) from None
+
+
+def _ts(t):
+    return t.astimezone(timezone.utc).isoformat().replace("+00:00", "Z") if t else None
+
+
+def _job_json(row: SimulationRow, progress: float | None = None) -> dict:
+    return {
+        "id": row.id, "kind": row.kind, "status": row.status, "progress": row.progress if progress is None else progress,
+        "created_at": _ts(row.created_at), "started_at": _ts(row.started_at), "finished_at": _ts(row.finished_at),
+        "attempts": row.attempts, "error": row.error, "plan_name": row.plan.get("name"), "sounding_id": row.sounding_id,
+        "thermal": row.thermal,
     }
+
+
+def _simulation_json(row: SimulationRow, result: ResultRow | None, progress: float | None = None) -> dict:
+    out = _job_json(row, progress)
+    out["links"] = {"self": f"/v1/simulations/{row.id}", "trajectory": f"/v1/simulations/{row.id}/trajectory",
+                    "plot": f"/v1/simulations/{row.id}/plot.png"}
+    if row.kind == "ensemble":
+        spec = (row.spec or {}).get("ensemble", {})
+        out["ensemble"] = (result.summary if result is not None and result.summary is not None else
+                           {"members": spec.get("members"), "seed": spec.get("seed"), "chunks": (row.spec or {}).get("chunks")})
     if result is not None:
         out.update(metrics=result.metrics, verdict=result.verdict, warnings=result.warnings, events=result.events)
+    return out
+
+
+def _study_json(row: SimulationRow, result: ResultRow | None, progress: float | None = None) -> dict:
+    out = _job_json(row, progress)
+    spec = row.spec or {}
+    out.update(preset=spec.get("preset"), study=spec.get("study"), chunks=spec.get("chunks"),
+               links={"self": f"/v1/studies/{row.id}", "table": f"/v1/studies/{row.id}/table",
+                      "csv": f"/v1/studies/{row.id}/table?format=csv", "plot": f"/v1/studies/{row.id}/plot.png"})
+    if result is not None and result.summary is not None:
+        out["result"] = result.summary
     return out
 
 
@@ -152,6 +229,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.exception_handler(SoundingError)
     async def sounding_error(_request, exc: SoundingError):
         return problem(422, "Unreadable sounding", str(exc), line=exc.line)
+
+    @app.exception_handler(Conflict)
+    async def conflict(_request, exc):
+        return problem(409, "Conflict", str(exc))
 
     @app.exception_handler(svc.NotFound)
     async def not_found(_request, exc):
@@ -225,27 +306,38 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # one short insert (SQLite: serialised in-process by write_lock), and
         # the thread hop doubled the submit latency under load (make bench).
         row, created = svc.submit(session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
-                                  sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key)
+                                  sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key,
+                                  ensemble=body.ensemble)
         return JSONResponse(_simulation_json(row, None if created else session.get(ResultRow, row.id)),
                             status_code=202 if created else 200, headers={"Location": f"/v1/simulations/{row.id}"})
 
-    @v1.get("/simulations", summary="Predictions, newest first")
+    def job(session: Session, job_id: int, kinds: tuple[str, ...], noun: str) -> SimulationRow:
+        row = session.get(SimulationRow, job_id)
+        if row is None or row.kind not in kinds:
+            raise svc.NotFound(f"{noun} {job_id} not found")
+        return row
+
+    def live_progress(session: Session, row: SimulationRow) -> float | None:
+        """A running batch's progress is its chunks' mean."""
+        return queue.chunk_progress(session, row.id) if row.kind in ("ensemble", "study") and row.status == "running" else None
+
+    @v1.get("/simulations", summary="Predictions and ensembles, newest first")
     def list_simulations(session: DB, status: str | None = Query(None, description="Filter by job state"),
                          limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
-        q = select(SimulationRow).order_by(SimulationRow.id.desc())
+        q = select(SimulationRow).where(SimulationRow.kind.in_(SIMULATION_KINDS)).order_by(SimulationRow.id.desc())
         if status:
             q = q.where(SimulationRow.status == status)
         rows = session.execute(q.limit(limit).offset(offset)).scalars().all()
         return {"items": [_simulation_json(r, None) for r in rows]}
 
-    @v1.get("/simulations/{sim_id}", summary="A prediction: state, metrics, verdict, warnings")
+    @v1.get("/simulations/{sim_id}", summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)")
     def get_simulation(sim_id: int, session: DB):
-        row = svc.get(session, SimulationRow, sim_id)
-        return _simulation_json(row, session.get(ResultRow, sim_id))
+        row = job(session, sim_id, SIMULATION_KINDS, "simulation")
+        return _simulation_json(row, session.get(ResultRow, sim_id), live_progress(session, row))
 
-    @v1.delete("/simulations/{sim_id}", summary="Cancel queued or running work")
+    @v1.delete("/simulations/{sim_id}", summary="Cancel queued or running work (an ensemble with its chunks)")
     def delete_simulation(sim_id: int, session: DB):
-        row = svc.get(session, SimulationRow, sim_id)
+        row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         if not queue.cancel(session, sim_id):
             return problem(409, "Conflict", f"simulation {sim_id} is {row.status}; only queued or running work can be cancelled")
         session.refresh(row)
@@ -253,7 +345,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @v1.get("/simulations/{sim_id}/trajectory", summary="The predicted trajectory as JSON, CSV, GeoJSON or KML")
     def get_trajectory(sim_id: int, session: DB, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")):
-        row = svc.get(session, SimulationRow, sim_id)
+        row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         result = session.get(ResultRow, sim_id)
         if result is None:
             return problem(409, "Conflict", f"simulation {sim_id} is {row.status}; no trajectory yet")
@@ -269,11 +361,68 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @v1.get("/simulations/{sim_id}/plot.png", summary="Altitude, climb rate and distance against time")
     def get_plot(sim_id: int, session: DB):
-        row = svc.get(session, SimulationRow, sim_id)
+        row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         result = session.get(ResultRow, sim_id)
         if result is None:
             return problem(409, "Conflict", f"simulation {sim_id} is {row.status}; no trajectory yet")
         return Response(plot_png(unpack_tables(result.trajectory), result.events, row.plan.get("name", "")), media_type="image/png")
+
+    @v1.get("/studies/presets", summary="Named parameter studies (the paper's Figs. 21-23)")
+    def list_presets():
+        out = []
+        for name in studies.PRESETS:
+            plan, spec, thermal = studies.preset(name)
+            out.append({"name": name, "plan": plan.name, "thermal": thermal, **json.loads(spec.model_dump_json())})
+        return {"items": out}
+
+    @v1.post("/studies", status_code=202, summary="Queue a parameter study (split into chunks across workers)")
+    def post_study(body: StudyCreate, session: DB, idempotency_key: str | None = Header(None, alias="Idempotency-Key")):
+        row, created = svc.submit_study(session, body.spec(), plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
+                                        preset=body.preset, sounding_id=body.sounding_id, thermal=body.thermal,
+                                        idempotency_key=idempotency_key)
+        return JSONResponse(_study_json(row, None if created else session.get(ResultRow, row.id)),
+                            status_code=202 if created else 200, headers={"Location": f"/v1/studies/{row.id}"})
+
+    @v1.get("/studies", summary="Parameter studies, newest first")
+    def list_studies(session: DB, status: str | None = Query(None, description="Filter by job state"),
+                     limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
+        q = select(SimulationRow).where(SimulationRow.kind == "study").order_by(SimulationRow.id.desc())
+        if status:
+            q = q.where(SimulationRow.status == status)
+        return {"items": [_study_json(r, None) for r in session.execute(q.limit(limit).offset(offset)).scalars()]}
+
+    @v1.get("/studies/{study_id}", summary="A study: state, progress and, when done, its table")
+    def get_study(study_id: int, session: DB):
+        row = job(session, study_id, ("study",), "study")
+        return _study_json(row, session.get(ResultRow, study_id), live_progress(session, row))
+
+    @v1.delete("/studies/{study_id}", summary="Cancel a queued or running study")
+    def delete_study(study_id: int, session: DB):
+        row = job(session, study_id, ("study",), "study")
+        if not queue.cancel(session, study_id):
+            return problem(409, "Conflict", f"study {study_id} is {row.status}; only queued or running work can be cancelled")
+        session.refresh(row)
+        return _study_json(row, None)
+
+    def study_table(session: Session, study_id: int) -> tuple[SimulationRow, dict]:
+        row = job(session, study_id, ("study",), "study")
+        result = session.get(ResultRow, study_id)
+        if result is None:
+            raise Conflict(f"study {study_id} is {row.status}; no table yet")
+        return row, result.summary
+
+    @v1.get("/studies/{study_id}/table", summary="The study's table as JSON or CSV (one row per point)")
+    def get_study_table(study_id: int, session: DB, format: str = Query("json", pattern="^(json|csv)$")):
+        _row, tab = study_table(session, study_id)
+        if format == "csv":
+            return PlainTextResponse(studies.csv_text(tab), media_type="text/csv")
+        return tab
+
+    @v1.get("/studies/{study_id}/plot.png", summary="Each metric against the first parameter")
+    def get_study_plot(study_id: int, session: DB):
+        row, tab = study_table(session, study_id)
+        title = (row.spec or {}).get("preset") or row.plan.get("name", "")
+        return Response(studies.plot_png(tab, title), media_type="image/png")
 
     app.include_router(v1)
 

@@ -66,7 +66,8 @@ C_AREAL = 26  # film areal density [kg/m2]; 0 = envelope mass / surface
 C_CMD_T1 = 27  # commanded vent opens [s]
 C_CMD_T2 = 28  # commanded vent closes [s]
 C_CMD_AREA = 29  # commanded vent area [m2] (0: none)
-NCFG = 30
+C_CD_SCALE = 30  # factor on the balloon's Cd (either model)
+NCFG = 31
 
 # Per-component state slots.
 BASE = 6
@@ -477,7 +478,7 @@ def rhs(t, y, cfg, flags, env, z0, inv_dz, opts, dy, aux, jac):
             ry = vy - v_a
             speed = math.sqrt(rx * rx + ry * ry + vz * vz)
             re = rho_a * speed * diam / _sutherland(t_a)
-            cd = _cd(int(cfg[i, C_CD_MODEL]), cfg[i, C_CD_VALUE], re)
+            cd = _cd(int(cfg[i, C_CD_MODEL]), cfg[i, C_CD_VALUE], re) * cfg[i, C_CD_SCALE]
             dx_, dy_, dz_ = _drag(cd * area, rho_a, vx, vy, vz, u_a, v_a, form)
             _drag_jacobian(cd * area, rho_a, vx, vy, vz, u_a, v_a, form, jac)
             fx += dx_

@@ -96,6 +96,7 @@ def pack_stack(stack: Stack) -> np.ndarray:
         if isinstance(c, (ZeroPressureBalloon, LatexBalloon)):
             row[K.C_CD_MODEL] = DRAG_MODELS[c.drag_model]
             row[K.C_CD_VALUE] = c.drag_coefficient
+            row[K.C_CD_SCALE] = c.drag_scale
             f, gas = c.film, c.gas
             row[K.C_A_SOL] = f.effective_solar_absorptivity
             row[K.C_A_IR] = f.effective_ir_absorptivity

@@ -38,6 +38,9 @@ class ZeroPressureBalloon:
         ``"li2025"`` (paper Eq. 15) or ``"constant"``.
     drag_coefficient : float
         Cd used by the ``constant`` model [-].
+    drag_scale : float
+        Factor on the Cd of either model [-] (1: as modelled; a Monte Carlo
+        member's drag uncertainty).
     rope_above_m : float
         Rope from this balloon's top to the component above [m].
     vent_opening_pressure_Pa : float
@@ -68,6 +71,7 @@ class ZeroPressureBalloon:
     vent_discharge_coefficient: float = 0.6
     film: FilmMaterial = LDPE
     commanded_vent: "CommandedVent | None" = None
+    drag_scale: float = 1.0
 
     @staticmethod
     def max_volume_from_diameter(diameter_m: float) -> float:
@@ -93,7 +97,7 @@ class LatexBalloon:
     gas_mass_kg : float
         Lift gas at launch [kg].
     gas : LiftGas
-    drag_model, drag_coefficient : str, float
+    drag_model, drag_coefficient, drag_scale : str, float, float
         As for :class:`ZeroPressureBalloon`.
     debris_drag_area_m2 : float
         Cd*A of the burst remains [m2].
@@ -111,6 +115,7 @@ class LatexBalloon:
     debris_drag_area_m2: float = 0.1
     rope_above_m: float = 0.0
     film: FilmMaterial = LATEX
+    drag_scale: float = 1.0
 
     @property
     def mass_kg(self) -> float:
@@ -265,6 +270,7 @@ def _check_component(c):
         if c.drag_model not in ("li2025", "constant"):
             raise ValueError(f"{c.name}.drag_model: unknown model {c.drag_model!r} (li2025 or constant)")
         positive("drag_coefficient", c.drag_coefficient)
+        positive("drag_scale", c.drag_scale)
     if isinstance(c, ZeroPressureBalloon):
         positive("max_volume_m3", c.max_volume_m3)
         positive("vent_opening_pressure_Pa", c.vent_opening_pressure_Pa, allow_zero=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import functools
 import io
 import json
-import traceback
+import math
 
 import numpy as np
 from sqlalchemy import insert, select
@@ -17,8 +17,11 @@ from app.errors import PlanError, StratoplanError
 from app.export.tables import json_safe as _clean
 from app.export.tables import pack_tables, trajectory_tables
 from app.scenarios import bundled_plan_json
+from app.schemas.ensemble import EnsembleSpec
 from app.schemas.plan import LaunchPlan
+from app.schemas.study import StudySpec
 from app.service import plans as P
+from app.service import studies as St
 from app.service.verdict import evaluate
 from app.soundings import Sounding, read_sounding
 from app.store import queue
@@ -75,38 +78,109 @@ def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
 _INSERT_SIMULATION = insert(SimulationRow.__table__).returning(SimulationRow.__table__.c.id)
 
 
-def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | None = None, scenario: str | None = None,
-           sounding_id: int | None = None, thermal: bool | None = None, idempotency_key: str | None = None) -> tuple[SimulationRow, bool]:
-    """Store the request and enqueue it in one transaction. Returns (row, created);
-    a repeated Idempotency-Key returns the first job. ``scenario`` names a
-    bundled plan only (never a path)."""
-    if idempotency_key:
-        existing = session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == idempotency_key)).scalar_one_or_none()
-        if existing is not None:
-            return existing, False
-    given = [x is not None for x in (plan, plan_id, scenario)]
-    if sum(given) != 1:
+def resolve_plan_json(session: Session, plan: LaunchPlan | None, plan_id: int | None, scenario: str | None) -> str:
+    """Exactly one of an inline plan, a stored plan's id, or a bundled
+    scenario's name (never a path), as canonical plan JSON."""
+    if sum(x is not None for x in (plan, plan_id, scenario)) != 1:
         raise PlanError("plan", "give exactly one of plan, plan_id, scenario")
     if plan_id is not None:
-        body = LaunchPlan.model_validate(get(session, PlanRow, plan_id).body).model_dump_json()
-    elif scenario is not None:
-        body = bundled_plan_json(scenario)
-    else:
-        body = plan.model_dump_json()
+        return LaunchPlan.model_validate(get(session, PlanRow, plan_id).body).model_dump_json()
+    if scenario is not None:
+        return bundled_plan_json(scenario)
+    return plan.model_dump_json()
+
+
+def chunk_ranges(n_items: int, target_chunks: int = 16, min_size: int = 5, max_size: int = 50) -> list[tuple[int, int]]:
+    """Split ``n_items`` into contiguous [start, stop) chunks: about
+    ``target_chunks`` of them (so several workers share a batch and progress
+    moves), each of ``min_size`` to ``max_size`` items."""
+    size = min(max(math.ceil(n_items / target_chunks), min_size), max_size)
+    return [(a, min(a + size, n_items)) for a in range(0, n_items, size)]
+
+
+def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | None = None, scenario: str | None = None,
+           sounding_id: int | None = None, thermal: bool | None = None, idempotency_key: str | None = None,
+           ensemble: EnsembleSpec | None = None) -> tuple[SimulationRow, bool]:
+    """Store the request and enqueue it in one transaction. Returns (row, created);
+    a repeated Idempotency-Key returns the first job. An ensemble is a parent
+    row with chunk jobs of its members."""
+    if idempotency_key:
+        existing = _by_key(session, idempotency_key)
+        if existing is not None:
+            return existing, False
+    body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
         get(session, SoundingRow, sounding_id)
     check_buildable(body)  # fail now, with the field, not later in the worker
     plan_data = json.loads(body)
-    values = {"plan": plan_data, "sounding_id": sounding_id, "idempotency_key": idempotency_key, "status": "queued",
-              "thermal": plan_data["options"]["thermal"] if thermal is None else thermal, "created_at": utcnow(),
-              "attempts": 0, "progress": 0.0}
+    values = {"plan": plan_data, "sounding_id": sounding_id, "idempotency_key": idempotency_key,
+              "thermal": plan_data["options"]["thermal"] if thermal is None else thermal}
+    if ensemble is None:
+        return enqueue(session, values)
+    chunks = chunk_ranges(ensemble.members)
+    values.update(kind="ensemble", spec={"ensemble": ensemble.model_dump(), "chunks": len(chunks)})
+    return enqueue(session, values, [{"start": a, "stop": b} for a, b in chunks])
+
+
+def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan | None = None, plan_id: int | None = None,
+                 scenario: str | None = None, preset: str | None = None, sounding_id: int | None = None,
+                 thermal: bool | None = None, idempotency_key: str | None = None) -> tuple[SimulationRow, bool]:
+    """Store a parameter study and enqueue its chunks in one transaction. A
+    preset gives the base plan, the spec and the thermal choice; a request's
+    own spec or thermal flag replaces the preset's."""
+    if idempotency_key:
+        existing = _by_key(session, idempotency_key)
+        if existing is not None:
+            return existing, False
+    if preset is not None:
+        if any(x is not None for x in (plan, plan_id, scenario)):
+            raise PlanError("preset", "give a preset or a plan (plan, plan_id, scenario), not both")
+        base, preset_spec, preset_thermal = St.preset(preset)
+        body = base.model_dump_json()
+        spec = spec or preset_spec
+        thermal = preset_thermal if thermal is None else thermal
+    else:
+        if spec is None:
+            raise PlanError("parameters", "a study needs parameters and metrics, or a preset")
+        body = resolve_plan_json(session, plan, plan_id, scenario)
+    if sounding_id is not None:
+        get(session, SoundingRow, sounding_id)
+    check_buildable(body)
+    base = LaunchPlan.model_validate_json(body)
+    St.context(base, spec)  # every path exists (PlanError naming the parameter)
+    plan_data = json.loads(body)
+    chunks = chunk_ranges(len(St.grid(spec)), target_chunks=16, min_size=1, max_size=10)
+    values = {"plan": plan_data, "sounding_id": sounding_id, "idempotency_key": idempotency_key, "kind": "study",
+              "thermal": plan_data["options"]["thermal"] if thermal is None else thermal,
+              "spec": {"study": spec.model_dump(), "thermal": thermal, "preset": preset, "chunks": len(chunks)}}
+    return enqueue(session, values, [{"start": a, "stop": b} for a, b in chunks])
+
+
+def _by_key(session: Session, key: str) -> SimulationRow | None:
+    return session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == key)).scalar_one_or_none()
+
+
+def enqueue(session: Session, values: dict, chunks: list[dict] | None = None) -> tuple[SimulationRow, bool]:
+    """Insert a job (and, for a batch, its chunk jobs) in one transaction.
+    ``values`` needs plan, sounding_id, thermal, idempotency_key."""
+    now = utcnow()
+    values = {"status": "queued", "kind": "flight", "spec": None, "created_at": now, "attempts": 0, "progress": 0.0,
+              **values}
     try:
         with write_lock(session):
-            new_id = session.connection().execute(_INSERT_SIMULATION, values).scalar_one()
+            conn = session.connection()
+            new_id = conn.execute(_INSERT_SIMULATION, values).scalar_one()
+            if chunks:
+                conn.execute(insert(SimulationRow.__table__), [
+                    {**values, "kind": "chunk", "parent_id": new_id, "spec": {"index": i, **c}, "idempotency_key": None}
+                    for i, c in enumerate(chunks)
+                ])
             session.commit()
     except IntegrityError:  # a concurrent request with the same key won
         session.rollback()
-        return session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == idempotency_key)).scalar_one(), False
+        if values["idempotency_key"] is None:
+            raise
+        return _by_key(session, values["idempotency_key"]), False
     return SimulationRow(id=new_id, **values), True
 
 
@@ -120,18 +194,19 @@ def check_buildable(plan_json: str) -> None:
     P.build_system(plan, P.build_environment(plan))
 
 
+def job_environment(session: Session, job: SimulationRow, plan: LaunchPlan):
+    """(environment or None for the plan's own, warnings) of a job."""
+    if job.sounding_id is not None:
+        return P.environment_from_sounding(plan, load_sounding(get(session, SoundingRow, job.sounding_id)))
+    return None, [f"no sounding given: flying the plan's atmosphere ({plan.atmosphere.model}"
+                  + (", measured levels" if plan.atmosphere.levels else "")
+                  + (", its wind levels" if plan.atmosphere.wind else ", no wind") + ")"]
+
+
 def run(session: Session, job: SimulationRow) -> ResultRow:
     """Run a claimed job's prediction and build its result row (not stored)."""
     plan = LaunchPlan.model_validate(job.plan)
-    warnings = []
-    env = None
-    if job.sounding_id is not None:
-        env, extra = P.environment_from_sounding(plan, load_sounding(get(session, SoundingRow, job.sounding_id)))
-        warnings += extra
-    else:
-        warnings.append(f"no sounding given: flying the plan's atmosphere ({plan.atmosphere.model}"
-                        + (", measured levels" if plan.atmosphere.levels else "")
-                        + (", its wind levels" if plan.atmosphere.wind else ", no wind") + ")")
+    env, warnings = job_environment(session, job, plan)
     pred = P.run_plan(plan, thermal=job.thermal, environment=env)
     metrics = {k: v for k, v in pred.metrics.items() if not k.startswith("_")}
     warnings += list(pred.result.warnings) + list(pred.metrics["_warnings"])
@@ -144,42 +219,3 @@ def run(session: Session, job: SimulationRow) -> ResultRow:
     verdict = evaluate(metrics, plan, pred.result.lifted_off, pred.result, measured_top)
     return ResultRow(simulation_id=job.id, metrics=_clean(metrics), warnings=warnings, events=_clean(events),
                      verdict=_clean(verdict), trajectory=pack_tables(trajectory_tables(pred.result)))
-
-
-def work_one(session_factory, worker_id: str, lease_s: float, max_attempts: int) -> int | None:
-    """Reclaim expired leases, claim one job and run it to its final state,
-    renewing the lease from a second thread while it runs. Returns the job id,
-    or None when the queue is empty."""
-    import threading
-
-    with session_factory() as session:
-        queue.reclaim_expired(session, max_attempts)
-        job = queue.claim(session, worker_id, lease_s)
-        if job is None:
-            return None
-        stop = threading.Event()
-
-        def beat():
-            with session_factory() as s2:
-                while not stop.wait(lease_s / 3.0):
-                    if not queue.heartbeat(s2, job.id, worker_id, lease_s):
-                        return
-
-        t = threading.Thread(target=beat, daemon=True)
-        t.start()
-        try:
-            result = run(session, job)
-        except StratoplanError as exc:
-            outcome = ("fail", str(exc))
-        except Exception as exc:  # a bug must fail the job with its reason, never lose it
-            outcome = ("fail", f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
-        else:
-            outcome = ("ok", result)
-        finally:
-            stop.set()
-            t.join()
-        if outcome[0] == "ok":
-            queue.complete(session, job.id, worker_id, outcome[1])
-        else:
-            queue.fail(session, job.id, worker_id, outcome[1])
-        return job.id

@@ -39,9 +39,12 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, measured
         check("float_altitude_min_m", metrics.get("float_altitude_m"), c.float_altitude_min_m, lambda v, t: v >= t, "m")
     if c.float_altitude_max_m is not None:
         check("float_altitude_max_m", metrics.get("float_altitude_m"), c.float_altitude_max_m, lambda v, t: v <= t, "m")
-    if c.require_float and metrics.get("holds_float") is not None:
-        rows.append({"name": "holds_float", "value": metrics.get("holds_float"), "threshold": True, "margin": None,
-                     "unit": None, "ok": bool(metrics.get("holds_float"))})
+    if c.require_float and any(x.type == "zero_pressure" for x in plan.stack):
+        # A zero-pressure system that never reached float (a tow balloon that
+        # burst before release, a stack that came down) fails this too.
+        holds = metrics.get("holds_float")
+        rows.append({"name": "holds_float", "value": holds, "threshold": True, "margin": None,
+                     "unit": None, "ok": bool(holds)})
     if result is not None and c.ground_station is not None:
         rows.extend(_ground_station(result, metrics, c.ground_station))
     if result is not None:

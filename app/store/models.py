@@ -12,6 +12,10 @@ from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, Larg
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 JOB_STATES = ("queued", "running", "succeeded", "failed", "cancelled")
+# flight: one prediction; ensemble / study: a batch the API shows, run as
+# chunk rows (kind "chunk", parent_id set) that workers claim.
+JOB_KINDS = ("flight", "ensemble", "study", "chunk")
+CLAIMABLE_KINDS = ("flight", "chunk")
 
 
 def utcnow() -> datetime:
@@ -62,6 +66,9 @@ class SimulationRow(Base):
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    kind: Mapped[str] = mapped_column(String(16), default="flight", server_default="flight", index=True)
+    parent_id: Mapped[int | None] = mapped_column(ForeignKey("simulations.id"), nullable=True, index=True)
+    spec: Mapped[dict | None] = mapped_column(JSON, nullable=True)  # ensemble/study request; a chunk's item range
 
 
 class ResultRow(Base):
@@ -74,6 +81,7 @@ class ResultRow(Base):
     verdict: Mapped[dict] = mapped_column(JSON)
     trajectory: Mapped[bytes] = mapped_column(LargeBinary)
     schema_version: Mapped[int] = mapped_column(Integer, default=1)
+    summary: Mapped[dict | None] = mapped_column(JSON, nullable=True)  # ensemble statistics, study table, chunk items
 
 
 class WorkerRow(Base):

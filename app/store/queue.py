@@ -1,6 +1,10 @@
 """The job queue is the simulations table (docs/architecture.md).
 
 States: queued -> running -> succeeded | failed; queued | running -> cancelled.
+Workers claim only flights and chunks; an ensemble or study is a parent row
+whose chunks (``parent_id`` set) carry the work. The parent turns running
+with its first claimed chunk, and the service settles it (aggregate, or fail
+with the chunk's reason) when its chunks are done.
 Every transition is an UPDATE guarded by the expected state. A worker claims
 the oldest queued job atomically with a lease it renews; a job whose lease
 expired goes back to the queue until it has had ``max_attempts`` claims, then
@@ -11,10 +15,10 @@ from __future__ import annotations
 
 from datetime import datetime, timedelta, timezone
 
-from sqlalchemy import select, text, update
+from sqlalchemy import func, select, text, update
 from sqlalchemy.orm import Session
 
-from .models import ResultRow, SimulationRow, WorkerRow
+from .models import CLAIMABLE_KINDS, ResultRow, SimulationRow, WorkerRow
 
 
 def _now():
@@ -27,7 +31,8 @@ def claim(session: Session, worker_id: str, lease_s: float) -> SimulationRow | N
     until = now + timedelta(seconds=lease_s)
     if session.bind.dialect.name == "postgresql":
         row = session.execute(
-            select(SimulationRow).where(SimulationRow.status == "queued").order_by(SimulationRow.created_at, SimulationRow.id)
+            select(SimulationRow).where(SimulationRow.status == "queued", SimulationRow.kind.in_(CLAIMABLE_KINDS))
+            .order_by(SimulationRow.created_at, SimulationRow.id)
             .limit(1).with_for_update(skip_locked=True)
         ).scalar_one_or_none()
         if row is None:
@@ -36,6 +41,7 @@ def claim(session: Session, worker_id: str, lease_s: float) -> SimulationRow | N
         row.status, row.worker_id, row.lease_until = "running", worker_id, until
         row.started_at = row.started_at or now
         row.attempts += 1
+        _start_parent(session, row.parent_id, now)
         session.commit()
         return row
     # SQLite: one UPDATE ... RETURNING; a single statement holds the database's
@@ -44,15 +50,24 @@ def claim(session: Session, worker_id: str, lease_s: float) -> SimulationRow | N
         text(
             "UPDATE simulations SET status='running', worker_id=:w, lease_until=:u, attempts=attempts+1, "
             "started_at=COALESCE(started_at, :n) "
-            "WHERE id = (SELECT id FROM simulations WHERE status='queued' ORDER BY created_at, id LIMIT 1) "
-            "AND status='queued' RETURNING id"
+            "WHERE id = (SELECT id FROM simulations WHERE status='queued' AND kind IN ('flight', 'chunk') "
+            "ORDER BY created_at, id LIMIT 1) "
+            "AND status='queued' RETURNING id, parent_id"
         ),
         {"w": worker_id, "u": until, "n": now},
     ).first()
+    if res is not None:
+        _start_parent(session, res[1], now)
     session.commit()
     if res is None:
         return None
     return session.get(SimulationRow, res[0], populate_existing=True)
+
+
+def _start_parent(session: Session, parent_id: int | None, now) -> None:
+    if parent_id is not None:
+        session.execute(update(SimulationRow).where(SimulationRow.id == parent_id, SimulationRow.status == "queued")
+                        .values(status="running", started_at=now))
 
 
 def heartbeat(session: Session, job_id: int, worker_id: str, lease_s: float, progress: float | None = None) -> bool:
@@ -96,22 +111,76 @@ def fail(session: Session, job_id: int, worker_id: str, reason: str) -> bool:
 
 
 def cancel(session: Session, job_id: int) -> bool:
-    n = session.execute(
-        update(SimulationRow).where(SimulationRow.id == job_id, SimulationRow.status.in_(("queued", "running")))
-        .values(status="cancelled", finished_at=_now(), lease_until=None)
-    ).rowcount
+    """Cancel queued or running work, a batch with its unfinished chunks."""
+    live = ("queued", "running")
+    values = {"status": "cancelled", "finished_at": _now(), "lease_until": None}
+    n = session.execute(update(SimulationRow).where(SimulationRow.id == job_id, SimulationRow.status.in_(live))
+                        .values(**values)).rowcount
+    if n == 1:
+        session.execute(update(SimulationRow).where(SimulationRow.parent_id == job_id, SimulationRow.status.in_(live))
+                        .values(**values))
     session.commit()
     return n == 1
 
 
-def reclaim_expired(session: Session, max_attempts: int) -> int:
+def lock_parent(session: Session, parent_id: int) -> SimulationRow:
+    """The batch row, locked for this transaction where the database can
+    (PostgreSQL: FOR UPDATE, so two workers finishing its last chunks settle
+    it one after the other; SQLite serialises writers anyway)."""
+    q = select(SimulationRow).where(SimulationRow.id == parent_id).execution_options(populate_existing=True)
+    if session.bind.dialect.name == "postgresql":
+        q = q.with_for_update()
+    return session.execute(q).scalar_one()
+
+
+def chunk_states(session: Session, parent_id: int) -> dict[str, int]:
+    """How many of a batch's chunks are in each state."""
+    rows = session.execute(select(SimulationRow.status, func.count()).where(SimulationRow.parent_id == parent_id)
+                           .group_by(SimulationRow.status)).all()
+    return {status: int(n) for status, n in rows}
+
+
+def chunk_progress(session: Session, parent_id: int) -> float:
+    """Mean progress of a batch's chunks (0..1)."""
+    mean = session.execute(select(func.avg(SimulationRow.progress)).where(SimulationRow.parent_id == parent_id)).scalar()
+    return float(mean or 0.0)
+
+
+def finish_batch(session: Session, parent_id: int, result: ResultRow | None, error: str | None = None) -> bool:
+    """Settle a batch in one transaction: succeeded with ``result``, or failed
+    with ``error`` and its unfinished chunks cancelled. False (nothing
+    stored) when it was already settled or cancelled."""
+    now = _now()
+    values = {"finished_at": now, "lease_until": None}
+    values.update({"status": "succeeded", "progress": 1.0} if error is None else {"status": "failed", "error": error})
+    n = session.execute(update(SimulationRow).where(SimulationRow.id == parent_id,
+                                                    SimulationRow.status.in_(("queued", "running"))).values(**values)).rowcount
+    if n != 1:
+        session.rollback()
+        return False
+    if error is None:
+        session.add(result)
+    else:
+        session.execute(update(SimulationRow).where(SimulationRow.parent_id == parent_id,
+                                                    SimulationRow.status.in_(("queued", "running")))
+                        .values(status="cancelled", finished_at=now, lease_until=None))
+    session.commit()
+    return True
+
+
+def reclaim_expired(session: Session, max_attempts: int) -> list[tuple[int, int | None, bool]]:
     """Requeue running jobs whose lease expired (their worker died), or fail
-    them once they have been claimed ``max_attempts`` times. Returns how many."""
+    them once they have been claimed ``max_attempts`` times. Returns
+    (job id, parent id, failed) per expired job, so the caller can settle
+    the batch of a failed chunk."""
     now = _now()
     expired = session.execute(
-        select(SimulationRow.id, SimulationRow.attempts).where(SimulationRow.status == "running", SimulationRow.lease_until < now)
+        select(SimulationRow.id, SimulationRow.attempts, SimulationRow.parent_id)
+        .where(SimulationRow.status == "running", SimulationRow.lease_until < now)
     ).all()
-    for job_id, attempts in expired:
+    out = []
+    for job_id, attempts, parent_id in expired:
+        out.append((job_id, parent_id, attempts >= max_attempts))
         if attempts >= max_attempts:
             values = {"status": "failed", "finished_at": now, "lease_until": None,
                       "error": f"abandoned: its worker stopped renewing the lease, {attempts} attempt(s)"}
@@ -122,4 +191,4 @@ def reclaim_expired(session: Session, max_attempts: int) -> int:
                                         SimulationRow.lease_until < now).values(**values)
         )
     session.commit()
-    return len(expired)
+    return out

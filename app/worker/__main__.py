@@ -12,7 +12,7 @@ import socket
 import sys
 import time
 
-from app.service.predictions import work_one
+from app.service.jobs import work_one
 from app.settings import Settings
 from app.store import queue
 from app.store.db import make_engine, make_sessionmaker

@@ -8,6 +8,7 @@ from fastapi.testclient import TestClient
 
 from app import scenarios
 from app.api.main import create_app
+from app.service import jobs
 from app.service import predictions as svc
 from app.settings import Settings
 from app.store.db import make_engine, make_sessionmaker
@@ -24,7 +25,7 @@ def env(tmp_path):
     factory = make_sessionmaker(make_engine(url))
 
     def work():
-        while svc.work_one(factory, "test-worker", 60, 3) is not None:
+        while jobs.work_one(factory, "test-worker", 60, 3) is not None:
             pass
 
     return client, work

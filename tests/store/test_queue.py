@@ -8,6 +8,7 @@ import uuid
 import pytest
 
 from app.scenarios import load_plan
+from app.service import jobs
 from app.service import predictions as svc
 from app.store import queue
 from app.store.db import make_engine, make_sessionmaker
@@ -77,13 +78,13 @@ def test_claims_take_the_oldest_and_never_the_same_job_twice(factory):
 
 def test_a_job_runs_to_succeeded_with_its_result(factory):
     (job_id,) = _submit(factory)
-    assert svc.work_one(factory, "w1", 60, 3) == job_id
+    assert jobs.work_one(factory, "w1", 60, 3) == job_id
     with factory() as s:
         row = s.get(SimulationRow, job_id)
         assert row.status == "succeeded" and row.finished_at is not None
         result = s.get(ResultRow, job_id)
         assert result.metrics["burst_altitude_m"] > 20_000 and result.verdict["verdict"] == "GO"
-    assert svc.work_one(factory, "w1", 60, 3) is None
+    assert jobs.work_one(factory, "w1", 60, 3) is None
 
 
 def test_a_dead_workers_job_is_reclaimed_then_failed_after_the_retry_limit(factory):
@@ -121,7 +122,7 @@ def test_a_job_that_raises_fails_with_its_reason(factory, monkeypatch):
         raise RuntimeError("the physics blew up")
 
     monkeypatch.setattr(svc, "run", boom)
-    svc.work_one(factory, "w1", 60, 3)
+    jobs.work_one(factory, "w1", 60, 3)
     with factory() as s:
         row = s.get(SimulationRow, job_id)
         assert row.status == "failed" and "the physics blew up" in row.error

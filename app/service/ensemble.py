@@ -1,0 +1,293 @@
+"""Monte Carlo ensembles: perturb a plan's uncertain inputs, fly every
+member, and summarise: metric distributions, P(GO) with the share of members
+failing each criterion, dispersion ellipses of the float point and of each
+landing, and the member points, as GeoJSON.
+
+A member is a full flight of the physics core (thermal model included); what
+makes it cheap is what members share: the plan's fills are solved once, the
+environment table and the sun table are built once per chunk and shifted per
+member, and no trajectory is kept. Member ``i`` is a pure function of the
+plan, the spec and ``i`` (its generator is seeded with ``(seed, i)``), so
+chunks can run on any worker in any order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pyproj import Proj
+from scipy.special import gamma as _gamma
+from scipy.optimize import brentq
+
+from app.physics.atmosphere import Environment
+from app.physics.metrics import compute_metrics
+from app.physics.simulate import simulate
+from app.physics.sun import SunTable
+from app.physics.system import (
+    BALLOON_TYPES,
+    FlightSystem,
+    LatexBalloon,
+    SimulationOptions,
+    Stack,
+)
+from app.physics.thermal import FilmMaterial
+from app.schemas.ensemble import EnsembleSpec
+from app.schemas.plan import LaunchPlan
+from app.service import plans as P
+from app.service.verdict import evaluate
+
+PERCENTILES = (5, 25, 50, 75, 95)
+
+
+@dataclass(frozen=True)
+class EnsembleContext:
+    """What every member of one plan shares (built once per chunk)."""
+
+    plan: LaunchPlan
+    system: FlightSystem
+    environment: Environment
+    options: SimulationOptions
+    sun: SunTable | None
+    sun_origin_unix_s: float  # absolute time of the sun table's t = 0
+    measured_top_m: float | None
+
+
+def context(plan: LaunchPlan, spec: EnsembleSpec, environment: Environment | None = None,
+            thermal: bool | None = None) -> EnsembleContext:
+    """Solve the plan's fills and tabulate the sun once for all members."""
+    env = environment or P.build_environment(plan)
+    system = P.build_system(plan, env)
+    options = P.build_options(plan, thermal)
+    options = replace(options, atol_scale=options.atol_scale * spec.member_tolerance_scale)
+    sun, origin = None, system.launch_time_unix_s
+    if options.thermal:
+        # One table that covers every launch time in the window; a member
+        # shifts its time origin (the same table simulate() would build when
+        # the window is zero).
+        origin = system.launch_time_unix_s - 0.5 * spec.launch_window_s
+        sun = SunTable.for_flight(system.site.latitude_deg, system.site.longitude_deg, origin,
+                                  2.0 * options.max_duration_s + spec.launch_window_s)
+    top = env.measured_top_m if math.isfinite(env.measured_top_m) else None
+    return EnsembleContext(plan, system, env, options, sun, origin, top)
+
+
+def weibull_shape_for_cv(cv: float) -> float:
+    """Weibull shape k whose coefficient of variation is ``cv``:
+    cv^2 = Gamma(1 + 2/k) / Gamma(1 + 1/k)^2 - 1 (k ~ 1.2/cv for small cv)."""
+    def f(k):
+        return math.sqrt(_gamma(1 + 2 / k) / _gamma(1 + 1 / k) ** 2 - 1) - cv
+    return brentq(f, 0.2, 2000.0)
+
+
+def draw(spec: EnsembleSpec, index: int, n_components: int) -> dict:
+    """Member ``index``'s input factors. Every variate is drawn, in a fixed
+    order, whatever the spreads: a spread scales its member's deviation."""
+    rng = np.random.default_rng([spec.seed, index])
+    z_gas = rng.standard_normal(n_components)
+    z_drag = rng.standard_normal(n_components)
+    u_burst = rng.random(n_components)
+    z_speed, z_dir, u_launch = rng.standard_normal(), rng.standard_normal(), rng.random()
+    z_solar = rng.standard_normal(n_components)
+    z_ir = rng.standard_normal(n_components)
+    if spec.burst_diameter_cv > 0:
+        k = weibull_shape_for_cv(spec.burst_diameter_cv)
+        burst = (-np.log1p(-u_burst)) ** (1.0 / k) / _gamma(1.0 + 1.0 / k)  # mean 1
+    else:
+        burst = np.ones(n_components)
+    return {
+        "gas_mass_factor": np.maximum(1.0 + spec.gas_mass_sigma_fraction * z_gas, 0.05),
+        "drag_factor": np.maximum(1.0 + spec.drag_coefficient_sigma_fraction * z_drag, 0.1),
+        "burst_diameter_factor": burst,
+        "wind_speed_factor": max(1.0 + spec.wind_speed_sigma_fraction * z_speed, 0.0),
+        "wind_direction_offset_deg": spec.wind_direction_sigma_deg * z_dir,
+        "launch_offset_s": (u_launch - 0.5) * spec.launch_window_s,
+        "solar_absorptivity_factor": np.maximum(1.0 + spec.film_optics_sigma_fraction * z_solar, 0.0),
+        "ir_absorptivity_factor": np.maximum(1.0 + spec.film_optics_sigma_fraction * z_ir, 0.0),
+    }
+
+
+def _film(f: FilmMaterial, solar: float, ir: float) -> FilmMaterial:
+    """A film with its absorptivities scaled (transmissivity takes up the
+    difference, reflectivity is kept; emissivity scales with the IR factor)."""
+    if solar == 1.0 and ir == 1.0:
+        return f
+    a_s = min(f.solar_absorptivity * solar, 1.0 - f.solar_reflectivity)
+    a_ir = min(f.ir_absorptivity * ir, 1.0 - f.ir_reflectivity)
+    return replace(f, solar_absorptivity=a_s, solar_transmissivity=1.0 - a_s - f.solar_reflectivity,
+                   ir_absorptivity=a_ir, ir_transmissivity=1.0 - a_ir - f.ir_reflectivity,
+                   emissivity=min(f.emissivity * ir, 1.0))
+
+
+def perturbed(ctx: EnsembleContext, x: dict) -> tuple[FlightSystem, Environment, SunTable | None]:
+    """The member's system, environment and sun table."""
+    comps = []
+    for i, c in enumerate(ctx.system.stack.components):
+        if isinstance(c, BALLOON_TYPES):
+            changes = {"gas_mass_kg": c.gas_mass_kg * x["gas_mass_factor"][i], "drag_scale": c.drag_scale * x["drag_factor"][i],
+                       "film": _film(c.film, x["solar_absorptivity_factor"][i], x["ir_absorptivity_factor"][i])}
+            if isinstance(c, LatexBalloon):
+                changes["burst_diameter_m"] = c.burst_diameter_m * x["burst_diameter_factor"][i]
+            c = replace(c, **changes)
+        else:  # payload, release unit, parachute
+            c = replace(c, drag_coefficient=c.drag_coefficient * x["drag_factor"][i])
+        comps.append(c)
+    system = replace(ctx.system, stack=Stack(tuple(comps)),
+                     launch_time_unix_s=ctx.system.launch_time_unix_s + x["launch_offset_s"])
+    env = ctx.environment
+    s, d = x["wind_speed_factor"], math.radians(x["wind_direction_offset_deg"])
+    if s != 1.0 or d != 0.0:
+        # Rotate the wind vector clockwise by d (the direction it blows from
+        # turns by +d) and scale it by s.
+        c_, s_ = s * math.cos(d), s * math.sin(d)
+        u, v = env.wind_u_m_s, env.wind_v_m_s
+        env = replace(env, wind_u_m_s=c_ * u + s_ * v, wind_v_m_s=c_ * v - s_ * u)
+    sun = ctx.sun
+    if sun is not None:
+        shift = system.launch_time_unix_s - ctx.sun_origin_unix_s
+        sun = SunTable(sun.t0_s - shift, sun.step_s, sun.elevation_rad, sun.irradiance_W_m2)
+    return system, env, sun
+
+
+def run_member(ctx: EnsembleContext, spec: EnsembleSpec, index: int) -> dict:
+    """Fly member ``index`` and keep what the summary needs."""
+    x = draw(spec, index, len(ctx.system.stack.components))
+    system, env, sun = perturbed(ctx, x)
+    result = simulate(system, env, ctx.options, sun)
+    metrics = compute_metrics(result, system)
+    verdict = evaluate(metrics, ctx.plan, result.lifted_off, result, ctx.measured_top_m)
+    float_point = None
+    t_float = metrics.get("time_to_float_s")
+    body = result.body("payload")
+    if t_float is not None and body is not None and len(body.time_s) > 1:
+        float_point = [float(np.interp(t_float, body.time_s, body.longitude_deg)),
+                       float(np.interp(t_float, body.time_s, body.latitude_deg))]
+    landings = {e.body: [e.longitude_deg, e.latitude_deg] for e in result.events if e.kind == "landing"}
+    return {
+        "member": index,
+        "metrics": {k: v for k, v in metrics.items() if not k.startswith("_")},
+        "verdict": verdict["verdict"],
+        "failed": verdict["failed"],
+        "float_point": float_point,
+        "landing_points": landings,
+        "inputs": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in x.items()},
+    }
+
+
+def run_members(ctx: EnsembleContext, spec: EnsembleSpec, start: int, stop: int, progress=None) -> list[dict]:
+    """Members ``start`` to ``stop - 1``; ``progress(fraction)`` after each."""
+    out = []
+    for i in range(start, stop):
+        out.append(run_member(ctx, spec, i))
+        if progress is not None:
+            progress((i - start + 1) / max(stop - start, 1))
+    return out
+
+
+# -- the summary --------------------------------------------------------------
+
+
+def _distribution(values: list) -> dict:
+    arr = np.array([v for v in values if v is not None and not isinstance(v, bool) and math.isfinite(v)], dtype=float)
+    out = {"count": int(arr.size), "mean": None, "std": None, **{f"p{p}": None for p in PERCENTILES}}
+    if arr.size:
+        out.update(mean=float(arr.mean()), std=float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+                   **{f"p{p}": float(v) for p, v in zip(PERCENTILES, np.percentile(arr, PERCENTILES))})
+    return out
+
+
+def ellipse_features(points_lonlat: list[list[float]], label: str, origin_lonlat: tuple[float, float],
+                     sigmas=(1, 2), vertices: int = 72) -> list[dict]:
+    """Dispersion ellipses of points, as GeoJSON polygons.
+
+    The points are mapped to an azimuthal-equidistant plane about the launch
+    site; the k-sigma ellipse is the k-sigma contour of the fitted 2-D normal
+    (it holds 1 - exp(-k^2/2) of a normal population: 39 % at 1 sigma, 86 % at
+    2 sigma). Fewer than 3 points give no ellipse.
+    """
+    if len(points_lonlat) < 3:
+        return []
+    proj = Proj(proj="aeqd", lat_0=origin_lonlat[1], lon_0=origin_lonlat[0], datum="WGS84")
+    lon, lat = np.array(points_lonlat).T
+    x, y = proj(lon, lat)
+    cx, cy = float(np.mean(x)), float(np.mean(y))
+    cov = np.cov(np.vstack([x, y]))
+    w, v = np.linalg.eigh(cov)
+    w = np.maximum(w, 0.0)
+    major, minor = v[:, 1], v[:, 0]
+    a, b = math.sqrt(w[1]), math.sqrt(w[0])
+    azimuth = math.degrees(math.atan2(major[0], major[1])) % 180.0
+    c_lon, c_lat = proj(cx, cy, inverse=True)
+    t = np.linspace(0.0, 2.0 * math.pi, vertices + 1)
+    out = []
+    for k in sigmas:
+        ex = cx + k * (a * np.cos(t) * major[0] + b * np.sin(t) * minor[0])
+        ey = cy + k * (a * np.cos(t) * major[1] + b * np.sin(t) * minor[1])
+        ring_lon, ring_lat = proj(ex, ey, inverse=True)
+        ring = [[float(p), float(q)] for p, q in zip(ring_lon, ring_lat)]
+        ring[-1] = ring[0]
+        out.append({
+            "type": "Feature",
+            "geometry": {"type": "Polygon", "coordinates": [ring]},
+            "properties": {"point": label, "sigma": k, "coverage_of_normal": round(1.0 - math.exp(-k * k / 2.0), 4),
+                           "semi_major_m": k * a, "semi_minor_m": k * b, "major_axis_azimuth_deg": azimuth,
+                           "center_longitude_deg": float(c_lon), "center_latitude_deg": float(c_lat),
+                           "members": len(points_lonlat)},
+        })
+    return out
+
+
+def summarise(members: list[dict], spec: EnsembleSpec, origin_lonlat: tuple[float, float]) -> dict:
+    """The ensemble object of a simulation's representation."""
+    members = sorted(members, key=lambda m: m["member"])
+    n = len(members)
+    keys = list(members[0]["metrics"]) if members else []
+    metrics = {}
+    for k in keys:
+        values = [m["metrics"].get(k) for m in members]
+        if all(v is None or isinstance(v, bool) for v in values):
+            known = [v for v in values if v is not None]
+            metrics[k] = {"count": len(known), "share_true": (sum(known) / len(known)) if known else None}
+        else:
+            metrics[k] = _distribution(values)
+    criteria = sorted({c for m in members for c in m["failed"]})
+    failing = {c: sum(c in m["failed"] for m in members) / n for c in criteria}
+    floats = [m["float_point"] for m in members if m["float_point"] is not None]
+    dispersion = ellipse_features(floats, "float", origin_lonlat)
+    bodies = sorted({b for m in members for b in m["landing_points"]})
+    for b in bodies:
+        dispersion += ellipse_features([m["landing_points"][b] for m in members if b in m["landing_points"]],
+                                       f"landing:{b}", origin_lonlat)
+    points = []
+    for m in members:
+        props = {"member": m["member"], "verdict": m["verdict"]}
+        if m["float_point"] is not None:
+            points.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": m["float_point"]},
+                           "properties": {**props, "point": "float"}})
+        for b, p in m["landing_points"].items():
+            points.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": p},
+                           "properties": {**props, "point": f"landing:{b}"}})
+    return {
+        "members": n,
+        "seed": spec.seed,
+        "spreads": spec.spreads(),
+        "p_go": sum(m["verdict"] == "GO" for m in members) / n if n else None,
+        "criteria_failure_share": failing,
+        "metrics": metrics,
+        "dispersion": {"type": "FeatureCollection", "features": dispersion},
+        "points": {"type": "FeatureCollection", "features": points},
+    }
+
+
+def run_ensemble(plan: LaunchPlan, spec: EnsembleSpec, environment: Environment | None = None,
+                 thermal: bool | None = None, progress=None) -> dict:
+    """A whole ensemble in this process (the CLI's path; the service splits it
+    into chunks). ``progress(done, total)`` after each member."""
+    ctx = context(plan, spec, environment, thermal)
+    members = []
+    for i in range(spec.members):
+        members.append(run_member(ctx, spec, i))
+        if progress is not None:
+            progress(i + 1, spec.members)
+    return summarise(members, spec, (plan.launch_site.longitude_deg, plan.launch_site.latitude_deg))

@@ -1,0 +1,296 @@
+"""Parameter studies: a base plan swept over one or two inputs given as
+paths into the plan, with a table of metrics per point (JSON, CSV, PNG), and
+the presets that reproduce the paper's Figs. 21-23.
+
+A point is a pure function of the base plan, the spec and its index, so a
+study is split into chunks that any worker can run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app import scenarios
+from app.errors import PlanError
+from app.physics import equilibrium as eq
+from app.physics.atmosphere import Environment
+from app.physics.system import FlightSystem
+from app.schemas.plan import LaunchPlan
+from app.schemas.study import StudyParameter, StudySpec
+from app.service import plans as P
+from app.service.verdict import evaluate
+
+_FILL_RULES = ("gas_mass_kg", "free_lift_kg", "neck_lift_kg", "ascent_rate_m_s")
+
+
+@dataclass(frozen=True)
+class StudyContext:
+    """What every point of one study shares."""
+
+    plan_data: dict  # the base plan as JSON data
+    system: FlightSystem  # the base plan's system (its fills solved), for relative_to
+    environment: Environment
+    thermal: bool | None
+    measured_top_m: float | None
+
+
+def context(plan: LaunchPlan, spec: StudySpec, environment: Environment | None = None,
+            thermal: bool | None = None) -> StudyContext:
+    """Solve the base plan once and check that every path exists."""
+    env = environment or P.build_environment(plan)
+    data = json.loads(plan.model_dump_json())
+    ctx = StudyContext(data, P.build_system(plan, env), env, thermal,
+                       env.measured_top_m if math.isfinite(env.measured_top_m) else None)
+    for i, p in enumerate(spec.parameters):
+        _locate(data, p.path, f"parameters.{i}.path")
+        if p.relative_to is not None:
+            base_value(ctx, p.relative_to, f"parameters.{i}.relative_to")
+    return ctx
+
+
+def _locate(data: dict, path: str, field: str) -> tuple[dict, str]:
+    """(the dict holding the path's last key, that key); stack items by name."""
+    parts = path.split(".")
+    node = data
+    for depth, key in enumerate(parts[:-1]):
+        if isinstance(node, list):
+            match = [c for c in node if isinstance(c, dict) and c.get("name") == key]
+            if not match:
+                names = ", ".join(c.get("name", "?") for c in node)
+                raise PlanError(field, f"{'.'.join(parts[:depth])} has no component {key!r} (it has {names})")
+            node = match[0]
+        elif isinstance(node, dict) and isinstance(node.get(key), (dict, list)):
+            node = node[key]
+        else:
+            raise PlanError(field, f"{path!r}: {'.'.join(parts[:depth + 1])} is not an object or list of the plan")
+    if not isinstance(node, dict) or parts[-1] not in node:
+        raise PlanError(field, f"{path!r}: the plan has no field {parts[-1]!r} there")
+    return node, parts[-1]
+
+
+def base_value(ctx: StudyContext, path: str, field: str = "relative_to") -> float:
+    """A path's value in the base plan; a balloon's gas mass as its fill rule solved it [kg]."""
+    parts = path.split(".")
+    if len(parts) == 3 and parts[0] == "stack" and parts[2] == "gas_mass_kg":
+        try:
+            return float(ctx.system.stack.components[ctx.system.stack.index(parts[1])].gas_mass_kg)
+        except (KeyError, AttributeError):
+            raise PlanError(field, f"{path!r}: no balloon {parts[1]!r} in the stack") from None
+    node, key = _locate(ctx.plan_data, path, field)
+    value = node[key]
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise PlanError(field, f"{path!r} is {value!r}, not a number")
+    return float(value)
+
+
+def grid(spec: StudySpec) -> list[tuple[float, ...]]:
+    """Every point's parameter values (the first parameter varies slowest)."""
+    return list(itertools.product(*(p.values for p in spec.parameters)))
+
+
+def point_plan(ctx: StudyContext, spec: StudySpec, values: tuple[float, ...]) -> LaunchPlan:
+    """The base plan with this point's values set."""
+    data = json.loads(json.dumps(ctx.plan_data))
+    for i, (p, v) in enumerate(zip(spec.parameters, values)):
+        x = v * base_value(ctx, p.relative_to) if p.relative_to is not None else v
+        node, key = _locate(data, p.path, f"parameters.{i}.path")
+        if key == "gas_mass_kg":
+            for rule in _FILL_RULES:
+                if rule in node:
+                    node[rule] = None
+        node[key] = x
+    try:
+        return LaunchPlan.model_validate(data)
+    except ValueError as exc:
+        raise PlanError("parameters", f"point {dict(zip(spec.columns, values))}: {exc}") from exc
+
+
+def run_point(ctx: StudyContext, spec: StudySpec, index: int, values: tuple[float, ...] | None = None) -> dict:
+    """One point's metrics; a point that cannot be built or flown records why."""
+    values = values if values is not None else grid(spec)[index]
+    out = {"index": index, "values": dict(zip(spec.columns, values)), "metrics": {m: None for m in spec.metrics},
+           "error": None}
+    try:
+        plan = point_plan(ctx, spec, values)
+        got = _equilibrium(plan, ctx) if spec.mode == "equilibrium" else _flight(plan, ctx)
+    except PlanError as exc:
+        out["error"] = str(exc)
+        return out
+    out["metrics"] = {m: got.get(m) for m in spec.metrics}
+    return out
+
+
+def _flight(plan: LaunchPlan, ctx: StudyContext) -> dict:
+    pred = P.run_plan(plan, thermal=ctx.thermal, environment=ctx.environment)
+    metrics = {k: v for k, v in pred.metrics.items() if not k.startswith("_")}
+    verdict = evaluate(metrics, plan, pred.result.lifted_off, pred.result, ctx.measured_top_m)
+    return {**metrics, "lifts_off": pred.result.lifted_off, "verdict_go": verdict["verdict"] == "GO"}
+
+
+def _equilibrium(plan: LaunchPlan, ctx: StudyContext) -> dict:
+    station = P.station_stack(P.build_system(plan, ctx.environment))
+    try:
+        sol = eq.float_altitude(station, ctx.environment, plan.launch_site.elevation_m)
+    except eq.EquilibriumError:
+        return {"lifts_off": False}
+    return {"equilibrium_altitude_m": sol.float_altitude_m, "gas_mass_at_float_kg": sol.gas_mass_at_float_kg,
+            "gas_vented_kg": sol.gas_vented_kg, "lifts_off": True}
+
+
+def run_points(ctx: StudyContext, spec: StudySpec, start: int, stop: int, progress=None) -> list[dict]:
+    """Points ``start`` to ``stop - 1``; ``progress(fraction)`` after each."""
+    g = grid(spec)
+    out = []
+    for i in range(start, stop):
+        out.append(run_point(ctx, spec, i, g[i]))
+        if progress is not None:
+            progress((i - start + 1) / max(stop - start, 1))
+    return out
+
+
+def table(spec: StudySpec, points: list[dict]) -> dict:
+    """The study's result: ``{"parameters", "metrics", "mode", "points"}``."""
+    return {
+        "parameters": [{"column": p.column, **p.model_dump()} for p in spec.parameters],
+        "metrics": list(spec.metrics),
+        "mode": spec.mode,
+        "points": [{k: v for k, v in p.items() if k != "index"} for p in sorted(points, key=lambda p: p["index"])],
+    }
+
+
+def run_study(plan: LaunchPlan, spec: StudySpec, environment: Environment | None = None, thermal: bool | None = None,
+              progress=None) -> dict:
+    """A whole study in this process (the CLI's path). ``progress(done, total)``."""
+    ctx = context(plan, spec, environment, thermal)
+    g = grid(spec)
+    points = []
+    for i, values in enumerate(g):
+        points.append(run_point(ctx, spec, i, values))
+        if progress is not None:
+            progress(i + 1, len(g))
+    return table(spec, points)
+
+
+def csv_text(tab: dict) -> str:
+    """One row per point: parameter columns, then metric columns, then error."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    cols = [p["column"] for p in tab["parameters"]]
+    w.writerow(cols + tab["metrics"] + ["error"])
+    for p in tab["points"]:
+        w.writerow([p["values"][c] for c in cols] + ["" if p["metrics"][m] is None else p["metrics"][m] for m in tab["metrics"]]
+                   + [p["error"] or ""])
+    return buf.getvalue()
+
+
+def plot_png(tab: dict, title: str = "") -> bytes:
+    """One panel per metric against the first parameter; with two
+    parameters, one line per value of the second. Missing values are gaps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = [p["column"] for p in tab["parameters"]]
+    metrics = [m for m in tab["metrics"] if m not in ("lifts_off", "verdict_go")] or tab["metrics"]
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 3.2 * len(metrics)), squeeze=False)
+    series = {}
+    for p in tab["points"]:
+        key = p["values"][cols[1]] if len(cols) > 1 else None
+        series.setdefault(key, []).append(p)
+    for ax, m in zip(axes[:, 0], metrics):
+        for key, pts in series.items():
+            x = np.array([p["values"][cols[0]] for p in pts], dtype=float)
+            y = np.array([np.nan if p["metrics"][m] is None else float(p["metrics"][m]) for p in pts])
+            ax.plot(x, y, marker="o", ms=3, label=None if key is None else f"{cols[1]} = {key:g}")
+        ax.set_ylabel(m)
+        ax.grid(alpha=0.3)
+        if len(series) > 1:
+            ax.legend(fontsize=7)
+    axes[-1, 0].set_xlabel(cols[0])
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+# -- presets -------------------------------------------------------------------
+
+
+def _fig21_22() -> tuple[LaunchPlan, StudySpec, bool | None]:
+    """Paper sec. 6.2, Figs. 21-22: exp. 1 with the 2 kg payload, the balance
+    balloon resized to float the heavier station at the design altitude and
+    given exp. 2's free lift per kg of station; the tow gas swept as a ratio of
+    the balance gas. Isothermal, like the paper's sweep: in sunlight the
+    0.7 kg tow bursts below the release above a ratio of about 0.7."""
+    plan = scenarios.load_plan("paper-exp1-dual")
+    data = json.loads(plan.model_dump_json())
+    payload = next(c for c in data["stack"] if c["name"] == "payload")
+    payload["mass_kg"] = 2.0
+    plan = LaunchPlan.model_validate(data)
+    env = P.build_environment(plan)
+    station = P.station_stack(P.build_system(plan, env))
+    ground = plan.launch_site.elevation_m
+    volume = eq.max_volume_for_float(station, "balance_balloon", env, plan.design_altitude_m, ground)
+    exp2 = next(c for c in scenarios.load_plan("paper-exp2-single").stack if c.name == "balance_balloon")
+    balance = next(c for c in data["stack"] if c["name"] == "balance_balloon")
+    balance["max_volume_m3"] = volume
+    balance["free_lift_kg"] = exp2.free_lift_kg * station.structural_mass_kg / 2.15
+    data["name"] = "paper-sec6-dual-2kg"
+    data["description"] = "Li 2025 sec. 6.2: the dual-balloon system with a 2 kg payload"
+    spec = StudySpec(
+        parameters=[StudyParameter(path="stack.tow_balloon.gas_mass_kg", relative_to="stack.balance_balloon.gas_mass_kg",
+                                   values=[round(0.05 * k, 2) for k in range(1, 21)], label="tow/balance gas ratio")],
+        metrics=["time_to_float_s", "horizontal_displacement_at_float_m", "lifts_off"],
+    )
+    return LaunchPlan.model_validate(data), spec, False
+
+
+def _fig23() -> tuple[LaunchPlan, StudySpec, bool | None]:
+    """Paper sec. 6.3, Fig. 23: the station's equilibrium height against the
+    balance balloon's gas and the payload mass (the float solver)."""
+    spec = StudySpec(
+        parameters=[StudyParameter(path="stack.balance_balloon.gas_mass_kg", values=[round(0.1 * k, 1) for k in range(1, 21)],
+                                   label="balance gas [kg]"),
+                    StudyParameter(path="stack.payload.mass_kg", values=[0.5, 1.0, 1.5, 2.0, 2.5, 3.0], label="payload [kg]")],
+        metrics=["equilibrium_altitude_m", "gas_vented_kg", "lifts_off"],
+        mode="equilibrium",
+    )
+    # The tow's gas is held at what exp. 1's fill gives it, so a point's
+    # station is all that changes (the station floats after the release).
+    plan = scenarios.load_plan("paper-exp1-dual")
+    system = P.build_system(plan, P.build_environment(plan))
+    data = json.loads(plan.model_dump_json())
+    tow = next(c for c in data["stack"] if c["name"] == "tow_balloon")
+    tow.update({rule: None for rule in _FILL_RULES if rule in tow})
+    tow["gas_mass_kg"] = system.stack.components[system.stack.index("tow_balloon")].gas_mass_kg
+    return LaunchPlan.model_validate(data), spec, None
+
+
+PRESETS = {
+    "paper-fig21-22-tow-ratio": _fig21_22,
+    "paper-fig23-payload-helium": _fig23,
+}
+
+
+def preset(name: str) -> tuple[LaunchPlan, StudySpec, bool | None]:
+    """(base plan, spec, thermal) of a named preset.
+
+    Raises
+    ------
+    PlanError
+        For an unknown name, listing the presets.
+    """
+    if name not in PRESETS:
+        raise PlanError("preset", f"unknown preset {name!r} (presets: {', '.join(PRESETS)})")
+    return PRESETS[name]()

@@ -1,0 +1,111 @@
+"""Ensembles and studies through the API: a parent job split into chunk
+jobs, settled by the worker that finishes the last chunk."""
+
+import csv
+import io
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.main import create_app
+from app.service import jobs
+from app.settings import Settings
+from app.store.db import make_engine, make_sessionmaker
+from app.store.migrate import upgrade
+
+
+@pytest.fixture()
+def env(tmp_path):
+    url = f"sqlite:///{tmp_path}/batch.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url)))
+    factory = make_sessionmaker(make_engine(url))
+
+    def work(limit=None):
+        n = 0
+        while (limit is None or n < limit) and jobs.work_one(factory, "test-worker", 60, 3) is not None:
+            n += 1
+        return n
+
+    return client, work
+
+
+def test_ensemble_runs_as_chunks_and_reports_its_distribution(env):
+    client, work = env
+    r = client.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200", "thermal": False,
+                                             "ensemble": {"members": 12, "seed": 3}})
+    assert r.status_code == 202, r.text
+    sim = r.json()
+    assert sim["kind"] == "ensemble" and sim["ensemble"]["members"] == 12 and sim["ensemble"]["chunks"] == 3
+    assert work(limit=1) == 1  # one chunk of three
+    mid = client.get(r.headers["location"]).json()
+    assert mid["status"] == "running" and 0.3 < mid["progress"] < 0.4
+    work()
+    done = client.get(r.headers["location"]).json()
+    assert done["status"] == "succeeded" and done["progress"] == 1.0
+    ens = done["ensemble"]
+    assert ens["members"] == 12 and ens["seed"] == 3 and ens["p_go"] == 1.0
+    burst = ens["metrics"]["burst_altitude_m"]
+    assert burst["count"] == 12 and burst["std"] > 0 and burst["p5"] <= burst["p50"] <= burst["p95"]
+    kinds = {(f["properties"]["point"], f["properties"]["sigma"]) for f in ens["dispersion"]["features"]}
+    assert kinds == {("landing:payload", 1), ("landing:payload", 2)}
+    assert len([f for f in ens["points"]["features"] if f["properties"]["point"] == "landing:payload"]) == 12
+    # The nominal flight is there too: its metrics, verdict and trajectory.
+    assert done["verdict"]["verdict"] == "GO" and done["metrics"]["burst_altitude_m"] > 30_000
+    assert client.get(f"/v1/simulations/{sim['id']}/trajectory?format=geojson").status_code == 200
+    # Chunks are internal: neither listed nor addressable as simulations.
+    listed = client.get("/v1/simulations").json()["items"]
+    assert [x["id"] for x in listed] == [sim["id"]]
+    assert client.get(f"/v1/simulations/{sim['id'] + 1}").status_code == 404
+
+
+def test_cancelling_an_ensemble_cancels_its_chunks(env):
+    client, work = env
+    sim = client.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200", "thermal": False,
+                                               "ensemble": {"members": 10}}).json()
+    assert client.delete(f"/v1/simulations/{sim['id']}").json()["status"] == "cancelled"
+    assert work() == 0  # nothing left to claim
+
+
+def test_bad_ensemble_specs_are_named(env):
+    client, _ = env
+    r = client.post("/v1/simulations", json={"scenario": "paper-exp1-dual", "ensemble": {"members": 0}})
+    assert r.status_code == 422 and r.json()["field"] == "ensemble.members"
+    r = client.post("/v1/simulations", json={"scenario": "paper-exp1-dual", "ensemble": {"wind_spread": 1}})
+    assert r.status_code == 422 and "ensemble.wind_spread" in r.json()["detail"]
+
+
+def test_study_preset_table_csv_and_plot(env):
+    client, work = env
+    presets = {p["name"] for p in client.get("/v1/studies/presets").json()["items"]}
+    assert presets == {"paper-fig21-22-tow-ratio", "paper-fig23-payload-helium"}
+    r = client.post("/v1/studies", json={"preset": "paper-fig23-payload-helium"})
+    assert r.status_code == 202, r.text
+    loc = r.headers["location"]
+    assert client.get(f"{loc}/table").status_code == 409
+    work()
+    study = client.get(loc).json()
+    assert study["status"] == "succeeded" and len(study["result"]["points"]) == 120
+    rows = list(csv.DictReader(io.StringIO(client.get(f"{loc}/table?format=csv").text)))
+    assert len(rows) == 120 and set(rows[0]) == {"balance gas [kg]", "payload [kg]", "equilibrium_altitude_m",
+                                                 "gas_vented_kg", "lifts_off", "error"}
+    assert client.get(f"{loc}/plot.png").content[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_custom_study_and_its_errors(env):
+    client, work = env
+    body = {"scenario": "weather-balloon-totex-1200", "thermal": False,
+            "parameters": [{"path": "stack.payload.mass_kg", "values": [0.5, 1.0, 2.0]}],
+            "metrics": ["burst_altitude_m", "lifts_off"]}
+    loc = client.post("/v1/studies", json=body).headers["location"]
+    work()
+    points = client.get(loc).json()["result"]["points"]
+    bursts = [p["metrics"]["burst_altitude_m"] for p in points]
+    assert bursts[0] > bursts[1] > bursts[2]  # a heavier payload, same 5 m/s fill: more gas, lower burst
+    bad = dict(body, parameters=[{"path": "stack.nope.mass_kg", "values": [1.0]}])
+    r = client.post("/v1/studies", json=bad)
+    assert r.status_code == 422 and r.json()["field"] == "parameters.0.path" and "nope" in r.json()["detail"]
+    r = client.post("/v1/studies", json=dict(body, metrics=["time_to_party_s"]))
+    assert r.status_code == 422 and "time_to_party_s" in r.json()["detail"]
+    r = client.post("/v1/studies", json={"preset": "paper-fig99"})
+    assert r.status_code == 422 and r.json()["field"] == "preset"
