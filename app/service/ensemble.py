@@ -13,6 +13,7 @@ chunks can run on any worker in any order.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -67,10 +68,17 @@ def context(plan: LaunchPlan, spec: EnsembleSpec, environment: Environment | Non
         # shifts its time origin (the same table simulate() would build when
         # the window is zero).
         origin = system.launch_time_unix_s - 0.5 * spec.launch_window_s
-        sun = SunTable.for_flight(system.site.latitude_deg, system.site.longitude_deg, origin,
-                                  2.0 * options.max_duration_s + spec.launch_window_s)
+        sun = _sun_table(system.site.latitude_deg, system.site.longitude_deg, origin,
+                         2.0 * options.max_duration_s + spec.launch_window_s)
     top = env.measured_top_m if math.isfinite(env.measured_top_m) else None
     return EnsembleContext(plan, system, env, options, sun, origin, top)
+
+
+@functools.lru_cache(maxsize=8)
+def _sun_table(latitude_deg: float, longitude_deg: float, origin_unix_s: float, duration_s: float) -> SunTable:
+    """The sun table, kept per worker: every chunk of an ensemble needs the
+    same one (~30 ms of solar-position work each time otherwise)."""
+    return SunTable.for_flight(latitude_deg, longitude_deg, origin_unix_s, duration_s)
 
 
 def weibull_shape_for_cv(cv: float) -> float:

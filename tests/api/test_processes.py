@@ -121,3 +121,57 @@ def test_a_killed_worker_loses_no_job(server):
 
     with make_engine(url).connect() as c:
         assert c.execute(text("SELECT count(*) FROM results")).scalar() == 1
+
+
+def _run_batches(tmp_path, name, n_workers):
+    """Submit one ensemble and one study, run them on ``n_workers`` worker
+    processes, and return (ensemble summary, study table, workers per batch)."""
+    from sqlalchemy import select
+
+    from app.schemas.ensemble import EnsembleSpec
+    from app.schemas.study import StudyParameter, StudySpec
+    from app.service import predictions as svc
+    from app.store.db import make_sessionmaker
+    from app.store.models import ResultRow, SimulationRow, WorkerRow
+
+    url = f"sqlite:///{tmp_path}/{name}.db"
+    upgrade(url)
+    factory = make_sessionmaker(make_engine(url))
+    workers = [_start(["-m", "app.worker", "--poll-s", "0.05"], _env(url)) for _ in range(n_workers)]
+    try:
+        def seen():
+            with factory() as s:
+                return len(s.execute(select(WorkerRow)).scalars().all()) >= n_workers
+        _wait(seen, 120, "the workers")
+        with factory() as s:
+            ens, _ = svc.submit(s, scenario="weather-balloon-totex-1200", thermal=True,
+                                ensemble=EnsembleSpec(members=48, seed=9))
+            study, _ = svc.submit_study(s, StudySpec(
+                parameters=[StudyParameter(path="stack.payload.mass_kg", values=[0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0])],
+                metrics=["burst_altitude_m", "burst_time_s"]), scenario="weather-balloon-totex-1200", thermal=True)
+            ids = (ens.id, study.id)
+
+        def done():
+            with factory() as s:
+                states = [s.get(SimulationRow, i).status for i in ids]
+            assert "failed" not in states, states
+            return all(x == "succeeded" for x in states)
+        _wait(done, 300, "the batches")
+        with factory() as s:
+            summaries = [s.get(ResultRow, i).summary for i in ids]
+            workers_used = set(s.execute(select(SimulationRow.worker_id).where(SimulationRow.parent_id.in_(ids))).scalars())
+        return summaries[0], summaries[1], workers_used
+    finally:
+        for w in workers:
+            w.send_signal(signal.SIGTERM)
+        for w in workers:
+            w.wait(timeout=60)
+
+
+def test_an_ensemble_and_a_study_on_two_workers_equal_one_worker(tmp_path):
+    one = _run_batches(tmp_path, "one", 1)
+    two = _run_batches(tmp_path, "two", 2)
+    assert len(one[2]) == 1 and len(two[2]) == 2  # both workers took chunks
+    assert two[0] == one[0]  # the ensemble summary, to the last digit
+    assert two[1] == one[1]  # the study table
+    assert one[0]["members"] == 48 and len(one[1]["points"]) == 8

@@ -1,0 +1,87 @@
+"""Ensemble benchmark (make bench runs it): 1000 members of paper-exp1-dual
+with the thermal model, submitted as one ensemble and run through the queue
+by 2 worker processes on a temporary SQLite file.
+
+Prints JSON lines {"name": ..., "value": ...}:
+- ensemble_1000_thermal_s: wall time from submit to the ensemble's
+  ``succeeded`` (its members, the nominal flight and the summary) [s];
+- ensemble_per_member_ms: worker CPU time per member (both workers' CPU over
+  the run, divided by the members) [ms], the figure to set beside ASTRA's
+  ~580 ms per Monte Carlo member;
+- ensemble_in_process_per_member_ms: members flown in this process, no queue.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from app import scenarios  # noqa: E402
+from app.schemas.ensemble import EnsembleSpec  # noqa: E402
+from app.service import ensemble as E  # noqa: E402
+from app.service import predictions as svc  # noqa: E402
+from app.store.db import make_engine, make_sessionmaker  # noqa: E402
+from app.store.migrate import upgrade  # noqa: E402
+from app.store.models import SimulationRow  # noqa: E402
+
+MEMBERS, WORKERS, SCENARIO = 1000, 2, "paper-exp1-dual"
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def main():
+    plan = scenarios.load_plan(SCENARIO)
+    spec = EnsembleSpec(members=40, seed=7)
+    ctx = E.context(plan, spec, thermal=True)
+    E.run_member(ctx, spec, 0)
+    t0 = time.perf_counter()
+    E.run_members(ctx, spec, 0, spec.members)
+    print(json.dumps({"name": "ensemble_in_process_per_member_ms",
+                      "value": round((time.perf_counter() - t0) / spec.members * 1000, 2)}))
+
+    tmp = tempfile.mkdtemp(prefix="stratoplan-ens-")
+    url = f"sqlite:///{tmp}/ens.db"
+    upgrade(url)
+    env = dict(os.environ, STRATOPLAN_DATABASE_URL=url, PYTHONPATH=str(ROOT))
+    workers = [subprocess.Popen([sys.executable, "-m", "app.worker", "--poll-s", "0.02"], cwd=ROOT, env=env,
+                                stdout=subprocess.DEVNULL) for _ in range(WORKERS)]
+    factory = make_sessionmaker(make_engine(url))
+    try:
+        time.sleep(3.0)  # the workers import and load numba's cache before the clock starts
+        cpu0 = sum(_cpu_s(w.pid) for w in workers)
+        t0 = time.perf_counter()
+        with factory() as s:
+            row, _ = svc.submit(s, scenario=SCENARIO, thermal=True, ensemble=EnsembleSpec(members=MEMBERS, seed=1))
+            sim_id = row.id
+        while True:
+            with factory() as s:
+                status = s.get(SimulationRow, sim_id).status
+            if status not in ("queued", "running"):
+                break
+            time.sleep(0.05)
+        wall = time.perf_counter() - t0
+        cpu = sum(_cpu_s(w.pid) for w in workers) - cpu0
+        assert status == "succeeded", status
+        print(json.dumps({"name": "ensemble_1000_thermal_s", "value": round(wall, 2)}))
+        print(json.dumps({"name": "ensemble_per_member_ms", "value": round(cpu / MEMBERS * 1000, 2)}))
+    finally:
+        for w in workers:
+            w.send_signal(signal.SIGTERM)
+        for w in workers:
+            w.wait(timeout=60)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,121 @@
+"""Monte Carlo ensembles: limits that any correct ensemble must meet.
+
+- zero spreads reproduce the deterministic flight (the analytic limit of a
+  Monte Carlo: a degenerate input distribution gives a degenerate output);
+- with common random numbers a larger spread moves every member further the
+  same way, so the dispersion grows with the spread;
+- P(GO) is 1 for criteria far outside every member's values and 0 for
+  criteria no member can meet;
+- the same seed gives the same members whatever the chunking.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from app import scenarios
+from app.schemas.ensemble import EnsembleSpec
+from app.service import ensemble as E
+from app.service import plans as P
+
+EXP1 = scenarios.load_plan("paper-exp1-dual")
+TOTEX = scenarios.load_plan("weather-balloon-totex-1200")
+ORIGIN = (TOTEX.launch_site.longitude_deg, TOTEX.launch_site.latitude_deg)
+
+
+def _metrics(pred):
+    return {k: v for k, v in pred.metrics.items() if not k.startswith("_")}
+
+
+@pytest.mark.parametrize("thermal", [False, True])
+def test_zero_spreads_equal_the_deterministic_flight(thermal):
+    spec = EnsembleSpec.zero(members=2)  # members at the deterministic tolerance
+    ctx = E.context(EXP1, spec, thermal=thermal)
+    det = _metrics(P.run_plan(EXP1, thermal=thermal))
+    for i in range(2):
+        assert E.run_member(ctx, spec, i)["metrics"] == det
+
+
+def test_the_default_member_tolerance_stays_close_to_the_deterministic_flight():
+    # The cost saving of member_tolerance_scale=10 (a third of the time) must
+    # not move a member by more than a tiny fraction of any spread: stated in
+    # the schema as 0.2 s of 4925 s and 7 m of 100 km for this plan.
+    spec = EnsembleSpec.zero(members=1, member_tolerance_scale=10.0)
+    m = E.run_member(E.context(EXP1, spec), spec, 0)["metrics"]
+    det = _metrics(P.run_plan(EXP1))
+    assert m["time_to_float_s"] == pytest.approx(det["time_to_float_s"], abs=1.0)
+    assert m["tow_landing_distance_m"] == pytest.approx(det["tow_landing_distance_m"], abs=50.0)
+    assert m["float_altitude_m"] == pytest.approx(det["float_altitude_m"], abs=1.0)
+
+
+def _landing_sigma_m(spec):
+    s = E.run_ensemble(TOTEX, spec, thermal=False)
+    ellipse = next(f for f in s["dispersion"]["features"]
+                   if f["properties"]["point"] == "landing:payload" and f["properties"]["sigma"] == 1)
+    return math.hypot(ellipse["properties"]["semi_major_m"], ellipse["properties"]["semi_minor_m"]), s
+
+
+def test_dispersion_widens_monotonically_with_the_spread():
+    sizes = []
+    for k in (0.5, 1.0, 2.0):
+        spec = EnsembleSpec.zero(members=16, seed=5, member_tolerance_scale=10.0).model_copy(update={
+            "wind_speed_sigma_fraction": 0.05 * k, "wind_direction_sigma_deg": 5.0 * k, "gas_mass_sigma_fraction": 0.01 * k})
+        sizes.append(_landing_sigma_m(spec)[0])
+    assert sizes[0] < sizes[1] < sizes[2]
+    assert sizes[0] > 100.0  # a real spread, not round-off
+
+
+def test_same_seed_same_members_whatever_the_chunking():
+    spec = EnsembleSpec(members=6, seed=11)
+    ctx = E.context(TOTEX, spec, thermal=False)
+    whole = E.run_members(ctx, spec, 0, 6)
+    split = E.run_members(E.context(TOTEX, spec, thermal=False), spec, 3, 6) + E.run_members(ctx, spec, 0, 3)
+    assert sorted(split, key=lambda m: m["member"]) == whole
+    other = E.run_members(ctx, EnsembleSpec(members=6, seed=12), 0, 6)
+    assert [m["metrics"]["burst_altitude_m"] for m in other] != [m["metrics"]["burst_altitude_m"] for m in whole]
+
+
+def test_p_go_is_one_and_zero_far_inside_and_outside_the_criteria():
+    spec = EnsembleSpec(members=8, seed=2)
+    inside = E.run_ensemble(TOTEX, spec, thermal=False)
+    assert inside["p_go"] == 1.0 and inside["criteria_failure_share"] == {}
+    data = TOTEX.model_dump(mode="json")
+    # No latex balloon can reach a float window 60-61 km, and a 1 h landing
+    # radius around the site is kept out: every member fails both.
+    data["criteria"]["float_altitude_min_m"] = 60_000.0
+    data["criteria"]["keep_out_zones"] = [{"name": "everywhere", "circle": {
+        "latitude_deg": TOTEX.launch_site.latitude_deg, "longitude_deg": TOTEX.launch_site.longitude_deg, "radius_m": 2_000_000}}]
+    outside = E.run_ensemble(type(TOTEX).model_validate(data), spec, thermal=False)
+    assert outside["p_go"] == 0.0
+    assert outside["criteria_failure_share"] == {"float_altitude_min_m": 1.0, "keep_out:everywhere": 1.0}
+
+
+def test_burst_diameter_is_weibull_with_the_stated_mean_and_spread():
+    # Weibull moments (any statistics text): mean lambda*Gamma(1+1/k); the
+    # factor is scaled to mean 1 and its coefficient of variation is the spec's.
+    spec = EnsembleSpec(members=1, burst_diameter_cv=0.07)
+    x = np.array([E.draw(spec.model_copy(update={"seed": s}), i, 1)["burst_diameter_factor"][0]
+                  for s in range(20) for i in range(200)])
+    assert x.mean() == pytest.approx(1.0, abs=0.005)
+    assert x.std() / x.mean() == pytest.approx(0.07, rel=0.05)
+    assert np.median(x) > 1.0  # left-skewed like burst data: the median sits above the mean
+    assert E.weibull_shape_for_cv(0.07) == pytest.approx(17.9, abs=0.3)
+
+
+def test_ellipses_hold_the_normal_share_of_a_normal_cloud():
+    # A 2-D normal cloud with known axes: the fitted 1- and 2-sigma ellipses
+    # have those axes and hold 39 % and 86 % of the points (1 - exp(-k^2/2)).
+    rng = np.random.default_rng(0)
+    from pyproj import Proj
+
+    proj = Proj(proj="aeqd", lat_0=ORIGIN[1], lon_0=ORIGIN[0], datum="WGS84")
+    x, y = rng.normal(0, 3000, 4000), rng.normal(0, 1000, 4000)
+    lon, lat = proj(x, y, inverse=True)
+    feats = E.ellipse_features([[a, b] for a, b in zip(lon, lat)], "test", ORIGIN)
+    one = feats[0]["properties"]
+    assert one["semi_major_m"] == pytest.approx(3000, rel=0.05) and one["semi_minor_m"] == pytest.approx(1000, rel=0.05)
+    assert one["major_axis_azimuth_deg"] == pytest.approx(90.0, abs=3.0)  # along east
+    r2 = (x / one["semi_major_m"]) ** 2 + (y / one["semi_minor_m"]) ** 2
+    assert np.mean(r2 <= 1) == pytest.approx(0.393, abs=0.03)
+    assert np.mean(r2 <= 4) == pytest.approx(0.865, abs=0.03)

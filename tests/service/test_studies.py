@@ -1,0 +1,91 @@
+"""Parameter-study presets against the shapes of Li et al. (2025), Aerospace
+12(8) 727, sec. 6.2-6.3 (shapes, not pixel values):
+
+- Figs. 21-22: time to float and horizontal displacement fall with the tow
+  gas ratio, steeply at first, then flatten ("first decreases rapidly and then
+  tends to be flat"); below a knee the stack does not lift off at all.
+- Fig. 23: the equilibrium height "increases rapidly and then varies little"
+  with the balance gas, and increases as the payload gets lighter.
+"""
+
+import csv
+import io
+
+import pytest
+
+from app.errors import PlanError
+from app.schemas.study import StudyParameter, StudySpec
+from app.service import studies as St
+
+
+@pytest.fixture(scope="module")
+def fig21_22():
+    plan, spec, thermal = St.preset("paper-fig21-22-tow-ratio")
+    return St.run_study(plan, spec, thermal=thermal)
+
+
+@pytest.fixture(scope="module")
+def fig23():
+    plan, spec, thermal = St.preset("paper-fig23-payload-helium")
+    return St.run_study(plan, spec, thermal=thermal)
+
+
+def test_fig21_22_tow_ratio_knee_then_steep_then_flat(fig21_22):
+    pts = fig21_22["points"]
+    ratios = [p["values"]["tow/balance gas ratio"] for p in pts]
+    assert ratios[0] == 0.05 and ratios[-1] == 1.0 and len(ratios) == 20
+    flying = [p for p in pts if p["metrics"]["lifts_off"]]
+    grounded = [p for p in pts if not p["metrics"]["lifts_off"]]
+    # The knee: everything below it stays on the pad, everything above flies.
+    knee = min(p["values"]["tow/balance gas ratio"] for p in flying)
+    assert 0.2 <= knee <= 0.4
+    assert all(p["values"]["tow/balance gas ratio"] < knee for p in grounded)
+    t = [p["metrics"]["time_to_float_s"] for p in flying]
+    d = [p["metrics"]["horizontal_displacement_at_float_m"] for p in flying]
+    assert all(a > b for a, b in zip(t, t[1:])) and all(a > b for a, b in zip(d, d[1:]))
+    # Steep then flat: the first step of the curve drops more than 5x the last.
+    assert (t[0] - t[1]) > 5 * (t[-2] - t[-1])
+    assert (d[0] - d[1]) > 5 * (d[-2] - d[-1])
+
+
+def test_fig23_height_rises_with_gas_then_plateaus_and_falls_with_payload(fig23):
+    by_payload = {}
+    for p in fig23["points"]:
+        by_payload.setdefault(p["values"]["payload [kg]"], []).append(p)
+    plateaus, knees = [], []
+    for payload, pts in sorted(by_payload.items()):
+        z = [p["metrics"]["equilibrium_altitude_m"] for p in pts]
+        flying = [x for x in z if x is not None]
+        assert flying and z[0] is None  # too little gas: no lift-off
+        # Monotone in gas (None = on the ground), and flat once it floats.
+        first = z.index(flying[0])
+        assert all(x is None for x in z[:first]) and all(x is not None for x in z[first:])
+        assert max(flying) - min(flying) < 5.0
+        plateaus.append(flying[0])
+        knees.append(pts[first]["values"]["balance gas [kg]"])
+    assert all(a > b for a, b in zip(plateaus, plateaus[1:]))  # heavier payload: lower
+    assert all(a <= b for a, b in zip(knees, knees[1:]))  # heavier payload: more gas to lift off
+
+
+def test_table_csv_has_parameters_metrics_and_error_columns(fig21_22):
+    rows = list(csv.DictReader(io.StringIO(St.csv_text(fig21_22))))
+    assert list(rows[0]) == ["tow/balance gas ratio", "time_to_float_s", "horizontal_displacement_at_float_m", "lifts_off", "error"]
+    assert rows[0]["time_to_float_s"] == "" and float(rows[-1]["time_to_float_s"]) > 0
+    assert St.plot_png(fig21_22)[:4] == b"\x89PNG"
+
+
+def test_relative_parameters_scale_the_solved_gas():
+    plan, spec, _ = St.preset("paper-fig21-22-tow-ratio")
+    ctx = St.context(plan, spec)
+    balance = St.base_value(ctx, "stack.balance_balloon.gas_mass_kg")
+    p = St.point_plan(ctx, spec, (0.5,))
+    tow = next(c for c in p.stack if c.name == "tow_balloon")
+    assert tow.gas_mass_kg == pytest.approx(0.5 * balance) and tow.ascent_rate_m_s is None
+
+
+def test_bad_paths_are_named():
+    plan, _, _ = St.preset("paper-fig23-payload-helium")
+    spec = StudySpec(parameters=[StudyParameter(path="stack.payload.colour", values=[1.0])], metrics=["lifts_off"])
+    with pytest.raises(PlanError) as e:
+        St.context(plan, spec)
+    assert e.value.field == "parameters.0.path" and "colour" in str(e.value)
