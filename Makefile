@@ -38,6 +38,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/run.py
 	$(PY) bench/load.py
+	$(PY) bench/ensemble.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,159 @@
+"""The CLI's batch commands: ``study`` (parameter studies and the paper's
+presets) and ``simulate --ensemble N`` (Monte Carlo). They run in this
+process with a progress bar on stderr; the service runs the same use cases
+split into chunk jobs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from app import scenarios
+from app.errors import PlanError, StratoplanError
+from app.export.tables import json_safe
+from app.schemas.ensemble import EnsembleSpec
+from app.schemas.study import StudyParameter, StudySpec
+from app.service import ensemble as E
+from app.service import studies as St
+
+
+class ProgressBar:
+    """``[#######.......]  12/20`` on stderr, redrawn in place; silent when
+    stderr is not a terminal unless forced."""
+
+    def __init__(self, label: str, enabled: bool | None = None, width: int = 30, stream=None):
+        self.stream = stream or sys.stderr
+        self.enabled = self.stream.isatty() if enabled is None else enabled
+        self.label, self.width = label, width
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        filled = int(self.width * done / max(total, 1))
+        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total}")
+        if done >= total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _parse_param(text: str) -> StudyParameter:
+    """``PATH=V1,V2,...`` or, for a ratio, ``PATH/OTHER_PATH=R1,R2,...``."""
+    head, sep, values = text.partition("=")
+    if not sep or not values:
+        raise PlanError("--param", f"{text!r}: expected PATH=V1,V2,... (or PATH/OF_PATH=ratios)")
+    path, _, relative = head.partition("/")
+    try:
+        nums = [float(v) for v in values.split(",") if v.strip()]
+    except ValueError:
+        raise PlanError("--param", f"{text!r}: the values must be numbers separated by commas") from None
+    try:
+        return StudyParameter(path=path, values=nums, relative_to=relative or None)
+    except ValueError as exc:
+        raise PlanError("--param", f"{text!r}: {exc.errors()[0]['msg'] if hasattr(exc, 'errors') else exc}") from None
+
+
+def cmd_study(args) -> int:
+    if args.preset:
+        if args.scenario or args.param:
+            raise StratoplanError("study: give --preset, or a scenario with --param and --metric, not both")
+        plan, spec, thermal = St.preset(args.preset)
+    else:
+        if not (args.scenario and args.param and args.metric):
+            raise StratoplanError("study: give --preset NAME, or SCENARIO --param PATH=VALUES --metric NAME")
+        plan = scenarios.load_plan(args.scenario)
+        try:
+            spec = StudySpec(parameters=[_parse_param(p) for p in args.param], metrics=args.metric, mode=args.mode)
+        except ValueError as exc:
+            msg = exc.errors()[0]["msg"] if hasattr(exc, "errors") else str(exc)
+            raise PlanError("--metric", msg.removeprefix("Value error, ")) from None
+        thermal = None
+    if args.no_thermal:
+        thermal = False
+    elif args.thermal:
+        thermal = True
+    tab = json_safe(St.run_study(plan, spec, thermal=thermal, progress=ProgressBar("study", args.progress)))
+    if args.csv:
+        with open(args.csv, "w", encoding="utf-8") as f:
+            f.write(St.csv_text(tab))
+    if args.plot:
+        with open(args.plot, "wb") as f:
+            f.write(St.plot_png(tab, args.preset or plan.name))
+    if args.json:
+        print(json.dumps(tab, indent=2))
+    else:
+        cols = [p["column"] for p in tab["parameters"]] + tab["metrics"]
+        print(" ".join(f"{c:>22}" for c in cols))
+        for p in tab["points"]:
+            cells = [p["values"][c] for c in cols[:len(tab["parameters"])]] + [p["metrics"][m] for m in tab["metrics"]]
+            print(" ".join(f"{'-' if v is None else (f'{v:.6g}' if isinstance(v, float) else str(v)):>22}" for v in cells))
+    return 0
+
+
+def ensemble_spec(args) -> EnsembleSpec:
+    """``--ensemble N --seed S --spread NAME=VALUE ...`` as a spec."""
+    fields = {"members": args.ensemble, "seed": args.seed}
+    for item in args.spread or []:
+        name, sep, value = item.partition("=")
+        if not sep or name not in EnsembleSpec.model_fields or name in ("members", "seed"):
+            known = ", ".join(k for k in EnsembleSpec.model_fields if k not in ("members", "seed"))
+            raise PlanError("--spread", f"{item!r}: expected NAME=VALUE with NAME one of {known}")
+        try:
+            fields[name] = float(value)
+        except ValueError:
+            raise PlanError("--spread", f"{item!r}: {value!r} is not a number") from None
+    try:
+        return EnsembleSpec(**fields)
+    except ValueError as exc:
+        err = exc.errors()[0]
+        raise PlanError(f"--{'.'.join(str(x) for x in err['loc'])}", err["msg"]) from None
+
+
+def run_ensemble(args, plan, environment, thermal) -> int:
+    spec = ensemble_spec(args)
+    summary = json_safe(E.run_ensemble(plan, spec, environment, thermal, progress=ProgressBar("ensemble", args.progress)))
+    if args.json:
+        print(json.dumps({"scenario": plan.name, "ensemble": summary}, indent=2))
+        return 0
+    print(f"{plan.name}: {summary['members']} members, seed {summary['seed']}, P(GO) = {summary['p_go']:.3f}")
+    for name, share in summary["criteria_failure_share"].items():
+        print(f"  fails {name}: {share:.1%} of members")
+    print(f"{'metric':<38}{'mean':>12}{'std':>12}{'p5':>12}{'p50':>12}{'p95':>12}")
+    for name, d in summary["metrics"].items():
+        if d.get("mean") is None:
+            continue
+        print(f"{name:<38}" + "".join(f"{d[k]:>12.5g}" for k in ("mean", "std", "p5", "p50", "p95")))
+    for f in summary["dispersion"]["features"]:
+        p = f["properties"]
+        if p["sigma"] == 1:
+            print(f"  {p['point']} 1-sigma ellipse: {p['semi_major_m'] / 1000:.1f} x {p['semi_minor_m'] / 1000:.1f} km, "
+                  f"major axis {p['major_axis_azimuth_deg']:.0f} deg")
+    return 0
+
+
+def add_study_parser(sub) -> None:
+    st = sub.add_parser("study", help="a parameter study (or a preset reproducing the paper's Figs. 21-23)")
+    st.add_argument("scenario", nargs="?", help="base plan: bundled scenario name or path to a plan JSON file")
+    st.add_argument("--preset", choices=sorted(St.PRESETS), help="a named study: its plan, parameters and metrics")
+    st.add_argument("--param", action="append", metavar="PATH=V1,V2,...",
+                    help="a swept input (at most two); PATH/OF_PATH=R1,... sweeps ratios of OF_PATH's base value")
+    st.add_argument("--metric", action="append", help="a metric per point (repeat)")
+    st.add_argument("--mode", choices=("flight", "equilibrium"), default="flight",
+                    help="flight: a full flight per point; equilibrium: the float solver")
+    st.add_argument("--no-thermal", action="store_true", help="isothermal flights")
+    st.add_argument("--thermal", action="store_true", help="thermal model on")
+    st.add_argument("--json", action="store_true", help='print {"parameters": [...], "points": [...]}')
+    st.add_argument("--csv", metavar="FILE", help="write the table as CSV")
+    st.add_argument("--plot", metavar="FILE", help="write the plot as PNG")
+    st.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bar on stderr (default: when stderr is a terminal)")
+    st.set_defaults(func=cmd_study)
+
+
+def add_ensemble_arguments(s) -> None:
+    s.add_argument("--ensemble", type=int, metavar="N", help="a Monte Carlo ensemble of N members instead of one flight")
+    s.add_argument("--seed", type=int, default=0, help="ensemble seed (same seed, same result)")
+    s.add_argument("--spread", action="append", metavar="NAME=VALUE",
+                   help="override a default spread, e.g. wind_direction_sigma_deg=5 (repeat)")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="ensemble progress bar on stderr (default: when stderr is a terminal)")
