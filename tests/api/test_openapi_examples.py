@@ -56,3 +56,18 @@ def test_every_quantity_has_a_unit_in_its_name_or_a_description(schemas):
         and "description" not in spec
     ]
     assert not offenders, "no unit or description: " + ", ".join(offenders)
+
+
+def test_the_raw_sounding_body_has_a_runnable_example(tmp_path):
+    # /docs offers POST /v1/soundings with this example; it must store cleanly.
+    from fastapi.testclient import TestClient
+
+    from app.api.main import SOUNDING_BODY, create_app
+
+    url = f"sqlite:///{tmp_path}/ex.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url)))
+    content = client.get("/openapi.json").json()["paths"]["/v1/soundings"]["post"]["requestBody"]["content"]
+    assert set(content) == set(SOUNDING_BODY["requestBody"]["content"])
+    r = client.post("/v1/soundings", content=content["text/plain"]["example"], headers={"content-type": "text/plain"})
+    assert r.status_code == 201 and r.json()["warnings"] == [] and r.json()["level_count"] == 18
