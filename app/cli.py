@@ -141,18 +141,39 @@ def cmd_equilibrium(args) -> int:
 
 
 def cmd_inflate(args) -> int:
+    from app.service import inflation
+
     plan = scenarios.load_plan(args.scenario)
-    out = _clean(plans.inflate(plan, args.float_altitude_m))
+    targets = inflation.targets_from(
+        float_altitude_m=args.float_altitude_m, tow_ascent_rate_m_s=args.tow_ascent_rate_m_s,
+        tow_free_lift_kg=args.tow_free_lift_kg, time_to_float_s=args.time_to_float_s,
+        ascent_rate_m_s=args.ascent_rate_m_s, burst_altitude_m=args.burst_altitude_m, balloon=args.balloon,
+    )
+    out = _clean(inflation.plan_inflation(plan, targets))
+    if args.write_plan:
+        with open(args.write_plan, "w", encoding="utf-8") as f:
+            f.write(inflation.plan_json(inflation.plan_with_fills(plan, out)))
     if args.json:
         print(json.dumps(out, indent=2))
-    else:
-        print(f"{plan.name}: inflation for a float at {args.float_altitude_m:.0f} m "
-              f"(predicted {out['predicted_float_altitude_m']:.1f} m)")
-        for b in out["balloons"]:
-            print(f"  {b['name']}: gas {b['gas_mass_kg']:.4f} kg, launch volume {b['launch_volume_m3']:.3f} m3, "
-                  f"gross lift {b['gross_lift_kg']:.3f} kg, neck lift {b['neck_lift_kg']:.3f} kg, free lift {b['free_lift_kg']:.3f} kg")
-        for w in out["warnings"]:
-            print(f"warning: {w}")
+        return 0
+    asked = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in out["target"].items())
+    print(f"{plan.name}: inflation for {asked}")
+    for b in out["balloons"]:
+        print(f"  {b['name']}: gas {b['gas_mass_kg']:.4f} kg, launch volume {b['launch_volume_m3']:.3f} m3, "
+              f"gross lift {b['gross_lift_kg']:.3f} kg, neck lift {b['neck_lift_kg']:.3f} kg, free lift {b['free_lift_kg']:.3f} kg")
+    for label, key, scale, unit, digits in (
+        ("launch ascent rate", "predicted_ascent_rate_m_s", 1, "m/s", 2),
+        ("float altitude", "predicted_float_altitude_m", 1, "m", 1),
+        ("burst altitude", "predicted_burst_altitude_m", 1, "m", 0),
+        ("time to burst", "predicted_time_to_burst_s", 1 / 60, "min", 1),
+        ("time to float", "predicted_time_to_float_s", 1 / 60, "min", 1),
+    ):
+        if out[key] is not None:
+            print(f"  predicted {label}: {_fmt(out[key], scale, digits)} {unit}")
+    for w in out["warnings"]:
+        print(f"warning: {w}")
+    if args.write_plan:
+        print(f"plan with these gas masses written to {args.write_plan}")
     return 0
 
 
@@ -207,10 +228,17 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("scenario")
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=cmd_equilibrium)
-    i = sub.add_parser("inflate", help="inflation plan for a float altitude")
-    i.add_argument("scenario")
-    i.add_argument("--float-altitude-m", type=float, required=True, help="target float altitude [m MSL]")
-    i.add_argument("--json", action="store_true")
+    i = sub.add_parser("inflate", help="what to fill each balloon to, for a float, ascent rate, time to float or burst target")
+    i.add_argument("scenario", help="bundled scenario name or path to a plan JSON file")
+    i.add_argument("--float-altitude-m", type=float, help="float altitude of the payload [m MSL]: the balance (zero-pressure) balloon's gas")
+    i.add_argument("--tow-ascent-rate-m-s", type=float, help="launch ascent rate of the whole stack, calm air [m/s]: the tow balloon's gas")
+    i.add_argument("--tow-free-lift-kg", type=float, help="free lift of the tow balloon over its direct load [kg]")
+    i.add_argument("--time-to-float-s", type=float, help="time to float [s]: the tow balloon's gas, from full flights (the plan's thermal option)")
+    i.add_argument("--ascent-rate-m-s", type=float, help="plain latex balloon: launch ascent rate, calm air [m/s]")
+    i.add_argument("--burst-altitude-m", type=float, help="plain latex balloon: burst altitude [m MSL]")
+    i.add_argument("--balloon", help="the balloon a target sets, when more than one could take it")
+    i.add_argument("--json", action="store_true", help="print the inflation plan as one JSON object")
+    i.add_argument("--write-plan", metavar="FILE", help="write the plan with the planned gas masses (loadable by simulate FILE)")
     i.set_defaults(func=cmd_inflate)
     so = sub.add_parser("sounding", help="read a radiosonde sounding and summarise it")
     so.add_argument("file")

@@ -15,7 +15,8 @@ from app import scenarios
 from app.physics import equilibrium as eq
 from app.physics.simulate import simulate
 from app.physics.sun import SunTable
-from app.service import plans
+from app.schemas.inflation import InflationTargets
+from app.service import inflation, plans
 
 
 def median_ms(fn, repeats):
@@ -57,7 +58,8 @@ def main():
     env = plans.build_environment(plan)
     station = plans.station_stack(plans.build_system(plan, env))
     cases.append(("equilibrium_float_altitude_exp1", lambda: eq.float_altitude(station, env, 250.0), 30))
-    cases.append(("inflate_exp2_26700m", lambda: plans.inflate(scenarios.load_plan("paper-exp2-single"), 26_700.0), 10))
+    exp2 = scenarios.load_plan("paper-exp2-single")
+    cases.append(("inflate_exp2_26700m", lambda: inflation.plan_inflation(exp2, InflationTargets(float_altitude_m=26_700.0)), 10))
     cases.append(("plan_to_system_exp1", lambda: plans.build_system(plan, env), 30))
     for name, fn, repeats in cases:
         med, best = median_ms(fn, repeats)

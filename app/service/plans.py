@@ -4,7 +4,6 @@ CLI and the API share."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -264,72 +263,3 @@ def equilibrium(plan: S.LaunchPlan) -> dict:
         "full_at_float": sol.full,
         "atmosphere": env.name,
     }
-
-
-def inflate(plan: S.LaunchPlan, float_altitude_m: float) -> dict:
-    """Inflation plan for a target float altitude.
-
-    The balance (zero-pressure) balloon gets the gas it holds when full and at
-    equilibrium at the target, plus the launch free lift of the plan's fill
-    rule (a full balloon vents the surplus on the way up); the other
-    balloons keep their plan fill. The float altitude of a zero-pressure
-    balloon is set by its design volume, so when the plan's volume floats
-    elsewhere the answer says so and gives the volume the target needs.
-    """
-    ground = plan.launch_site.elevation_m
-    if not (math.isfinite(float_altitude_m) and ground < float_altitude_m <= 80_000.0):
-        raise PlanError("float_altitude_m", f"must be above the launch site ({ground:g} m) and at most 80 000 m")
-    env = build_environment(plan)
-    system = build_system(plan, env)
-    station = station_stack(system)
-    zp = [c for c in station.components if isinstance(c, ZeroPressureBalloon)]
-    if not zp:
-        raise PlanError("stack", "inflation to a float altitude needs a zero-pressure balloon on the payload's body (a latex balloon bursts; it has no float)")
-    balloon = zp[0]
-    try:
-        vmax_needed = eq.max_volume_for_float(station, balloon.name, env, float_altitude_m, ground)
-        sized = station.replaced(balloon.name, max_volume_m3=vmax_needed)
-        gas_at_float = _gas_held_at(sized, balloon.name, env, float_altitude_m)
-        # The plan's fill rule sets the launch free lift; the balloon must also
-        # carry at least what it holds at float, or it arrives slack.
-        m_launch = max(balloon.gas_mass_kg, gas_at_float)
-        stack = system.stack.with_gas_mass(balloon.name, m_launch)
-        station_new = station.with_gas_mass(balloon.name, m_launch)
-        predicted = eq.float_altitude(station_new, env, ground).float_altitude_m
-    except eq.EquilibriumError as exc:
-        raise PlanError("stack", str(exc)) from exc
-    warnings = []
-    if abs(predicted - float_altitude_m) > 1.0:
-        warnings.append(
-            f"{balloon.name}: a design volume of {balloon.max_volume_m3:.1f} m3 floats at {predicted:.0f} m; "
-            f"floating at {float_altitude_m:.0f} m needs {vmax_needed:.1f} m3"
-        )
-    lifts = eq.lift_report(stack, env, ground)
-    return {
-        "balloons": [
-            {
-                "name": b.name,
-                "gas_mass_kg": b.gas_mass_kg,
-                "launch_volume_m3": b.launch_volume_m3,
-                "gross_lift_kg": b.gross_lift_kg,
-                "neck_lift_kg": b.neck_lift_kg,
-                "free_lift_kg": b.free_lift_kg,
-            }
-            for b in lifts
-        ],
-        "predicted_float_altitude_m": predicted,
-        "target_float_altitude_m": float_altitude_m,
-        "required_max_volume_m3": vmax_needed,
-        "gas_mass_at_float_kg": gas_at_float,
-        "warnings": warnings,
-    }
-
-
-def _gas_held_at(stack: Stack, balloon: str, environment: Environment, altitude_m: float) -> float:
-    """Gas [kg] a full envelope holds with its reference at ``altitude_m``."""
-    big = stack.with_gas_mass(balloon, 1e5)
-    _, y = eq._net_lift(*eq._prepare(big, environment), environment, altitude_m)
-    from app.physics import kernel as K
-
-    i = stack.index(balloon)
-    return float(y[K.BASE + K.NSLOT * i + K.S_GAS])

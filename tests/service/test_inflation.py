@@ -1,0 +1,377 @@
+"""The inflation planner (app/service/inflation.py; physics-model.md 7, the use
+paper sec. 3.4 states for its equilibrium solvers).
+
+Checks: round trips (the planner's gas, flown by ``simulate``, does what was
+asked: float within 50 m, launch at 5 +- 0.25 m/s, time to float within 2 %);
+the CUSF burst calculator's Kaymont 1000 g example, compared number by number
+and explained; bad requests name the field; the CLI contract; speed.
+"""
+
+import json
+import math
+import time
+
+import pytest
+
+from app import scenarios
+from app.cli import main
+from app.errors import PlanError
+from app.physics import equilibrium as eq
+from app.physics.atmosphere import standard_atmosphere
+from app.physics.constants import UNIVERSAL_GAS_CONSTANT
+from app.physics.gas import HELIUM
+from app.schemas.inflation import InflationReport, InflationRequest
+from app.service import plans
+from app.service.inflation import inflation_response, plan_inflation, plan_json, plan_with_fills, targets_from
+
+ISSUE_KEYS = {"balloons", "predicted_float_altitude_m", "predicted_burst_altitude_m", "predicted_ascent_rate_m_s"}
+BALLOON_KEYS = {"name", "gas_mass_kg", "launch_volume_m3", "gross_lift_kg", "neck_lift_kg", "free_lift_kg"}
+FILL_RULES = ("free_lift_kg", "neck_lift_kg", "ascent_rate_m_s")
+
+
+def _plan(name):
+    return scenarios.load_plan(name)
+
+
+def _dict(name):
+    return json.loads(scenarios.load_plan(name).model_dump_json())
+
+
+def _fly(plan, report, thermal=False):
+    return plans.run_plan(plan_with_fills(plan, report), thermal=thermal).metrics
+
+
+# ---------------------------------------------------------------------------
+# Round trips: the issue's "must show" (1), (2), (4)
+# ---------------------------------------------------------------------------
+
+
+def test_float_round_trip_single_zero_pressure_balloon():
+    # Issue: "the planner's gas mass, flown by simulate with the isothermal model, floats within 50 m of the target".
+    # Paper Exp. 2 (Li 2025 Table 1): the design altitude 26.7 km, which the scenario's envelope is sized for.
+    plan = _plan("paper-exp2-single")
+    report = plan_inflation(plan, targets_from(float_altitude_m=26_700.0))
+    metrics = _fly(plan, report)
+    print(f"exp2 26700 m: planned float {report['predicted_float_altitude_m']:.1f} m, flown {metrics['float_altitude_m']:.1f} m")
+    assert metrics["holds_float"]
+    assert metrics["float_altitude_m"] == pytest.approx(26_700.0, abs=50.0)
+
+
+def test_float_round_trip_to_a_new_altitude_with_the_volume_the_report_asks_for():
+    # In the isothermal model a zero-pressure float is set by the design volume (paper Fig. 23, conclusion 4):
+    # 26 km on the 26.7 km envelope is a warning with the volume it needs; with that envelope it is a round trip.
+    plan = _plan("paper-exp2-single")
+    first = plan_inflation(plan, targets_from(float_altitude_m=26_000.0))
+    assert first["predicted_float_altitude_m"] == pytest.approx(26_700.0, abs=5.0)
+    assert "needs" in first["warnings"][0] and first["required_max_volume_m3"] < 81.64
+    d = _dict("paper-exp2-single")
+    d["stack"][0]["max_volume_m3"] = first["required_max_volume_m3"]
+    resized = scenarios.parse_plan(json.dumps(d))
+    report = plan_inflation(resized, targets_from(float_altitude_m=26_000.0))
+    assert not any("needs" in w for w in report["warnings"])
+    metrics = _fly(resized, report)
+    print(f"exp2 26000 m ({first['required_max_volume_m3']:.2f} m3): flown {metrics['float_altitude_m']:.1f} m")
+    assert metrics["float_altitude_m"] == pytest.approx(26_000.0, abs=50.0)
+
+
+def test_float_round_trip_dual_balance_balloon():
+    # Paper Exp. 1: the balance balloon of the dual system; the tow keeps its stack ascent rate rule (3.419 m/s).
+    plan = _plan("paper-exp1-dual")
+    report = plan_inflation(plan, targets_from(float_altitude_m=26_700.0))
+    assert [b["name"] for b in report["balloons"]] == ["tow_balloon", "balance_balloon"]
+    metrics = _fly(plan, report)
+    print(f"exp1 26700 m: flown {metrics['float_altitude_m']:.1f} m")
+    assert metrics["float_altitude_m"] == pytest.approx(26_700.0, abs=50.0)
+    assert report["predicted_ascent_rate_m_s"] == pytest.approx(3.419, abs=0.01)
+    assert metrics["initial_ascent_rate_m_s"] == pytest.approx(3.419, rel=0.02)
+
+
+def test_latex_fill_for_5_m_s_launches_at_5_m_s():
+    # Issue: "the latex neck lift for 5 m/s launches at 5 +- 0.25 m/s" (isothermal flight, the scenario's winds).
+    plan = _plan("weather-balloon-totex-1200")
+    report = plan_inflation(plan, targets_from(ascent_rate_m_s=5.0))
+    metrics = _fly(plan, report)
+    b = report["balloons"][0]
+    print(f"totex 1200 at 5 m/s: neck lift {b['neck_lift_kg']:.3f} kg, flown {metrics['initial_ascent_rate_m_s']:.3f} m/s; "
+          f"burst {report['predicted_burst_altitude_m']:.0f} m in {report['predicted_time_to_burst_s']:.0f} s, "
+          f"flown {metrics['burst_altitude_m']:.0f} m in {metrics['burst_time_s']:.0f} s")
+    assert metrics["initial_ascent_rate_m_s"] == pytest.approx(5.0, abs=0.25)
+    # Burst and time to burst come from force balances and a quadrature, not a flight: they agree with one
+    # to 100 m and 1 % (the flight adds the launch transient, wind drag and the film's leak).
+    assert report["predicted_burst_altitude_m"] == pytest.approx(metrics["burst_altitude_m"], abs=100.0)
+    assert report["predicted_time_to_burst_s"] == pytest.approx(metrics["burst_time_s"], rel=0.01)
+
+
+def test_latex_fill_for_a_burst_altitude_bursts_there():
+    plan = _plan("weather-balloon-totex-1200")
+    report = plan_inflation(plan, targets_from(burst_altitude_m=30_000.0))
+    assert report["predicted_burst_altitude_m"] == pytest.approx(30_000.0, abs=1.0)
+    metrics = _fly(plan, report)
+    assert metrics["burst_altitude_m"] == pytest.approx(30_000.0, abs=100.0)
+
+
+def test_tow_ascent_rate_and_free_lift_targets():
+    plan = _plan("paper-exp1-dual")
+    report = plan_inflation(plan, targets_from(tow_ascent_rate_m_s=3.0))
+    assert report["predicted_ascent_rate_m_s"] == pytest.approx(3.0, rel=1e-3)
+    assert _fly(plan, report)["initial_ascent_rate_m_s"] == pytest.approx(3.0, rel=0.02)
+    report = plan_inflation(plan, targets_from(tow_free_lift_kg=0.3))
+    tow = report["balloons"][0]
+    assert tow["free_lift_kg"] == pytest.approx(0.3, abs=1e-3)  # the report's row is what was asked
+    # free lift = neck lift - the tow's direct load (its 0.05 kg parachute and the 0.3 kg release unit)
+    assert tow["neck_lift_kg"] - tow["free_lift_kg"] == pytest.approx(0.35)
+
+
+def test_a_launch_rate_inside_the_drag_crisis_is_filled_past_it_with_a_warning():
+    # The li2025 Cd steps from 0.5 + 24/Re to 0.3 near Re = 4.5e5 (paper Eq. 15, smoothed +-5 % in the kernel):
+    # the exp1 stack cannot launch steadily between ~3.6 and ~4.1 m/s. The equilibrium solver's fill for 4 m/s
+    # launches at 3.6 m/s (the flight is held below the crisis); the planner says so and fills past it.
+    plan = _plan("paper-exp1-dual")
+    report = plan_inflation(plan, targets_from(tow_ascent_rate_m_s=4.0))
+    assert any("drag crisis" in w for w in report["warnings"])
+    assert report["predicted_ascent_rate_m_s"] >= 4.0
+    flown = _fly(plan, report)["initial_ascent_rate_m_s"]
+    print(f"exp1 4 m/s: planned {report['predicted_ascent_rate_m_s']:.3f} m/s, flown {flown:.3f} m/s")
+    assert flown == pytest.approx(report["predicted_ascent_rate_m_s"], rel=0.02)
+
+
+def test_time_to_float_round_trip_dual():
+    # Issue: a time-to-float target, tow gas by a root-finder over full flights (the plan's options: exp1 is
+    # thermal); the flight with the planned tow gas reaches float within 2 % of the target.
+    plan = _plan("paper-exp1-dual")
+    t0 = time.perf_counter()
+    report = plan_inflation(plan, targets_from(time_to_float_s=5400.0))
+    elapsed = time.perf_counter() - t0
+    assert report["time_to_float_model"] == "thermal"
+    metrics = _fly(plan, report, thermal=None)  # what `simulate FILE` does with the written plan
+    print(f"exp1 time to float 5400 s: flown {metrics['time_to_float_s']:.0f} s, search {elapsed:.2f} s")
+    assert metrics["time_to_float_s"] == pytest.approx(5400.0, rel=0.02)
+    assert metrics["release_time_s"] < metrics["burst_time_s"]
+
+
+# ---------------------------------------------------------------------------
+# The CUSF burst calculator's example, issue "must show" (3)
+# ---------------------------------------------------------------------------
+
+# projecthorus/cusf-burst-calc (index.html defaults, js/calc.js): Kaymont 1000 g, burst diameter 7.86 m, Cd 0.3,
+# payload 1.5 kg, target burst 33 000 m -> neck lift 1733 g, launch volume 2.66 m3, ascent 2.33 m/s, 238 min.
+CUSF_NECK_LIFT_KG = 1.733
+CUSF_RHO_AIR = 1.2050  # kg/m3, its sea-level air
+CUSF_RHO_HELIUM = 0.1786  # kg/m3, helium at 0 degC, 1 atm
+CUSF_SCALE_HEIGHT_M = 7238.3  # its "air density model": rho = rho0 exp(-z / 7238.3 m)
+
+
+def _kaymont_1000(**fill):
+    """The CUSF example as a plan: the totex scenario with a Kaymont 1000 g balloon (burst diameter 7.86 m,
+    CUSF's constant Cd 0.3) and 1.5 kg under it. The parachute is removed and the payload carries the whole
+    1.5 kg, because CUSF's payload mass is everything under the balloon ('including parachute'). Launch at
+    sea level: CUSF's altitudes start where its air is 1.205 kg/m3."""
+    d = _dict("weather-balloon-totex-1200")
+    b = d["stack"][0]
+    for k in ("ascent_rate_m_s", "gas_mass_kg", "neck_lift_kg", "free_lift_kg"):
+        b.pop(k, None)
+    b.update(manufacturer="Kaymont", nominal_mass_g=1000, burst_diameter_m=7.86, drag_model="constant",
+             drag_coefficient=0.3, **(fill or {"ascent_rate_m_s": 5.0}))
+    d["stack"] = [b, dict(d["stack"][2], mass_kg=1.5)]
+    d["launch_site"]["elevation_m"] = 0.0
+    return scenarios.parse_plan(json.dumps(d))
+
+
+def test_cusf_reference_numbers_follow_from_its_exponential_atmosphere():
+    # Their neck lift for a 33 km burst, by their formulas: launch volume = burst volume * exp(-z / H),
+    # neck lift = launch volume * (rho_air - rho_gas) - balloon mass. Checks the reference we compare with.
+    v_burst = math.pi / 6.0 * 7.86**3
+    v_launch = v_burst * math.exp(-33_000.0 / CUSF_SCALE_HEIGHT_M)
+    assert v_launch == pytest.approx(2.66, abs=0.005)
+    assert v_launch * (CUSF_RHO_AIR - CUSF_RHO_HELIUM) - 1.0 == pytest.approx(CUSF_NECK_LIFT_KG, abs=0.0005)
+
+
+def test_kaymont_1000_neck_lift_for_a_33_km_burst_beside_cusf():
+    """Our neck lift for a 33 km burst is 1.53 kg against CUSF's 1733 g (-12 %). The difference is the
+    atmosphere, not the method: both fill so that an isothermal sphere (V proportional to 1/rho_air) grows
+    to the burst diameter at 33 km, so the launch volume is V_burst * rho(33 km) / rho(0).
+
+    - CUSF: rho(33 km)/rho(0) = exp(-33000/7238.3) = 0.01047 (0.0126 kg/m3 at 33 km);
+      US-1976: 0.011573 / 1.225 = 0.00945 (0.0116 kg/m3). One scale height of 7238 m is air at 247 K all
+      the way up; the real column is warmer below ~8 km but colder (217-230 K, scale height 6.3-6.7 km)
+      from the tropopause to 33 km, and over the whole 33 km its mean scale height is 7078 m. So CUSF puts
+      9 % more air at 33 km and needs an 11 % bigger launch volume (2.66 against 2.40 m3).
+    - Per cubic metre at launch our helium lifts 2.9 % more: rho_air 1.225 and helium at 15 degC,
+      1.225 - 0.1693 = 1.056 kg/m3, against CUSF's 1.205 - 0.1786 (helium at 0 degC) = 1.026.
+    - Gross lift 2.53 against 2.73 kg (-7.4 %); minus the same 1 kg balloon, the neck lift falls 12 %.
+
+    With that neck lift the free lift is only 0.03 kg, so our launch is 0.84 m/s against CUSF's 2.33 m/s
+    (their Cd 0.3 and launch area, ours the same Cd in the force balance); the planner warns that the film's
+    leak over such a slow climb can exceed the free lift.
+    """
+    plan = _kaymont_1000()
+    t0 = time.perf_counter()
+    report = plan_inflation(plan, targets_from(burst_altitude_m=33_000.0))
+    elapsed = time.perf_counter() - t0
+    b = report["balloons"][0]
+    neck = b["neck_lift_kg"]
+    print(f"Kaymont 1000 g, 1.5 kg, burst 33 km: neck lift {neck * 1000:.0f} g (CUSF 1733 g, {neck / CUSF_NECK_LIFT_KG - 1:+.1%}), "
+          f"launch volume {b['launch_volume_m3']:.3f} m3 (CUSF 2.66), ascent {report['predicted_ascent_rate_m_s']:.2f} m/s "
+          f"(CUSF 2.33), time to burst {report['predicted_time_to_burst_s'] / 60:.0f} min (CUSF 238), {elapsed * 1000:.0f} ms")
+    assert report["predicted_burst_altitude_m"] == pytest.approx(33_000.0, abs=1.0)
+    # Our own closed form from the US-1976 table (isothermal helium at the launch air's 288.15 K), balloon
+    # centre ~14 m above the payload (10 m rope + the burst radius): 0.5 % covers that offset.
+    rho0, rho33 = standard_atmosphere(0.0).density, standard_atmosphere(33_014.0).density
+    rho_he0 = 101_325.0 * HELIUM.molar_mass / (UNIVERSAL_GAS_CONSTANT * 288.15)
+    v_launch = math.pi / 6.0 * 7.86**3 * rho33 / rho0
+    assert b["launch_volume_m3"] == pytest.approx(v_launch, rel=0.005)
+    assert neck == pytest.approx(v_launch * (rho0 - rho_he0) - 1.0, rel=0.005)
+    # Beside CUSF: 12 % lower, for the reasons above. Stated tolerance: within 15 % below, never above.
+    assert 0.85 * CUSF_NECK_LIFT_KG < neck < CUSF_NECK_LIFT_KG
+    assert report["predicted_ascent_rate_m_s"] < 1.0
+    assert any("leaks" in w for w in report["warnings"])
+
+
+def test_cusf_neck_lift_bursts_lower_in_our_atmosphere():
+    """The reverse: fill to CUSF's 1733 g and predict the burst. Our launch volume is then 2.59 m3 (2.9 %
+    less than CUSF's 2.66: our helium lifts more per m3), so the balloon reaches 7.86 m where
+    rho/rho0 = 2.59 / 254.3 = 0.0102. US-1976 gets there at 32.5 km, about 500 m below CUSF's 33 km,
+    because its air thins faster above the tropopause than one 7238 m scale height says."""
+    plan = _kaymont_1000(neck_lift_kg=CUSF_NECK_LIFT_KG)
+    env = plans.build_environment(plan)
+    stack = plans.build_stack(plan, env)
+    burst = eq.burst_altitude(stack, "balloon", env)
+    print(f"neck lift 1733 g: burst {burst:.0f} m (CUSF 33000 m, {burst - 33_000:+.0f} m)")
+    assert 32_000.0 < burst < 33_000.0
+    # The same through the planner: a burst target at that altitude gives back the 1733 g.
+    report = plan_inflation(_kaymont_1000(), targets_from(burst_altitude_m=burst))
+    assert report["balloons"][0]["neck_lift_kg"] == pytest.approx(CUSF_NECK_LIFT_KG, abs=1e-4)
+    assert 2.0 < report["predicted_ascent_rate_m_s"] < 2.6  # CUSF: 2.33 m/s at 1733 g
+
+
+# ---------------------------------------------------------------------------
+# The report and the filled plan
+# ---------------------------------------------------------------------------
+
+
+def test_report_has_the_issue_keys_and_plan_with_fills_replaces_every_rule():
+    plan = _plan("paper-exp1-dual")
+    report = plan_inflation(plan, targets_from(float_altitude_m=26_700.0, tow_ascent_rate_m_s=3.0))
+    assert ISSUE_KEYS <= set(report) and {"target", "warnings", "predicted_time_to_burst_s"} <= set(report)
+    assert all(set(b) == BALLOON_KEYS for b in report["balloons"])
+    assert report["predicted_time_to_burst_s"] is None  # not a plain latex flight
+    assert report["target"] == {"float_altitude_m": 26_700.0, "tow_ascent_rate_m_s": 3.0}
+    InflationReport.model_validate(report)
+    filled = plan_with_fills(plan, report)
+    for c in filled.stack:
+        if c.type in ("latex", "zero_pressure"):
+            assert c.gas_mass_kg == next(b["gas_mass_kg"] for b in report["balloons"] if b["name"] == c.name)
+            assert all(getattr(c, k) is None for k in FILL_RULES)
+    assert "inflation planner" in filled.notes[-1]
+    assert scenarios.parse_plan(plan_json(filled)) == filled  # what --write-plan writes loads back as it is
+
+
+def test_api_answer_carries_the_filled_plan():
+    request = InflationRequest.model_validate({"scenario": "weather-balloon-totex-1200", "targets": {"ascent_rate_m_s": 5.0}})
+    out = inflation_response(request)
+    InflationReport.model_validate(out)
+    assert out["plan"]["stack"][0]["gas_mass_kg"] == pytest.approx(out["balloons"][0]["gas_mass_kg"])
+
+
+# ---------------------------------------------------------------------------
+# Bad requests name the field
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "scenario, targets, field",
+    [
+        ("paper-exp2-single", {"tow_ascent_rate_m_s": 3.0}, "tow_ascent_rate_m_s"),  # no release unit / tow
+        ("weather-balloon-totex-1200", {"tow_free_lift_kg": 0.5}, "tow_free_lift_kg"),
+        ("paper-exp2-single", {"burst_altitude_m": 30_000.0}, "burst_altitude_m"),  # zero-pressure: no burst
+        ("paper-exp1-dual", {"ascent_rate_m_s": 5.0}, "ascent_rate_m_s"),  # dual: use the tow targets
+        ("weather-balloon-totex-1200", {"float_altitude_m": 26_000.0}, "float_altitude_m"),  # latex: no float
+        ("paper-exp2-single", {"float_altitude_m": 100.0}, "float_altitude_m"),  # below the 250 m site
+        ("paper-exp2-single", {"balloon": "balance_balloon"}, "targets"),  # no target at all
+        ("paper-exp1-dual", {"tow_ascent_rate_m_s": 3.0, "tow_free_lift_kg": 0.3}, "tow_free_lift_kg"),
+        ("paper-exp1-dual", {"float_altitude_m": 26_700.0, "ascent_rate_m_s": 5.0}, "ascent_rate_m_s"),
+        ("paper-exp1-dual", {"float_altitude_m": math.nan}, "float_altitude_m"),
+        ("paper-exp1-dual", {"time_to_float_s": 1000.0}, "time_to_float_s"),  # faster than any tow released first
+        ("paper-exp2-single", {"float_altitude_m": 26_700.0, "balloon": "payload"}, "balloon"),  # not what it sets
+    ],
+)
+def test_bad_requests_raise_plan_error_naming_the_field(scenario, targets, field):
+    with pytest.raises(PlanError) as err:
+        plan_inflation(_plan(scenario), targets_from(**targets))
+    assert err.value.field == field, str(err.value)
+
+
+def test_a_burst_the_balloon_cannot_reach_with_its_load_says_how_high_it_can():
+    with pytest.raises(PlanError) as err:
+        plan_inflation(_kaymont_1000(), targets_from(burst_altitude_m=38_000.0))
+    assert err.value.field == "burst_altitude_m" and "highest burst" in err.value.message
+
+
+def test_balloon_names_the_one_of_a_cluster():
+    d = _dict("weather-balloon-totex-1200")
+    second = dict(d["stack"][0], name="second")
+    d["stack"] = [d["stack"][0], second] + d["stack"][1:]
+    plan = scenarios.parse_plan(json.dumps(d))
+    with pytest.raises(PlanError) as err:
+        plan_inflation(plan, targets_from(ascent_rate_m_s=5.0))
+    assert err.value.field == "balloon"
+    with pytest.raises(PlanError) as err:
+        plan_inflation(plan, targets_from(ascent_rate_m_s=5.0, balloon="nope"))
+    assert err.value.field == "balloon"
+    report = plan_inflation(plan, targets_from(ascent_rate_m_s=5.0, balloon="second"))
+    assert report["predicted_ascent_rate_m_s"] == pytest.approx(5.0, rel=1e-3)
+
+
+# ---------------------------------------------------------------------------
+# CLI and speed
+# ---------------------------------------------------------------------------
+
+
+def test_cli_latex_json_and_write_plan(capsys, tmp_path):
+    path = tmp_path / "filled.json"
+    code = main(["inflate", "weather-balloon-totex-1200", "--ascent-rate-m-s", "5", "--json", "--write-plan", str(path)])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert ISSUE_KEYS <= set(doc) and set(doc["balloons"][0]) == BALLOON_KEYS
+    assert doc["predicted_float_altitude_m"] is None and doc["predicted_burst_altitude_m"] > 30_000
+    written = json.loads(path.read_text())
+    assert written["stack"][0]["gas_mass_kg"] == pytest.approx(doc["balloons"][0]["gas_mass_kg"])
+    assert "ascent_rate_m_s" not in written["stack"][0]
+    code = main(["simulate", str(path), "--no-thermal", "--json"])
+    sim = json.loads(capsys.readouterr().out)
+    assert code == 0 and sim["metrics"]["initial_ascent_rate_m_s"] == pytest.approx(5.0, abs=0.25)
+
+
+def test_cli_bad_combination_is_one_line_exit_2(capsys):
+    code = main(["inflate", "paper-exp2-single", "--tow-ascent-rate-m-s", "3"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and err.startswith("error: tow_ascent_rate_m_s")
+    code = main(["inflate", "paper-exp2-single"])
+    err = capsys.readouterr().err
+    assert code == 2 and "at least one" in err
+
+
+@pytest.mark.parametrize(
+    "scenario, targets",
+    [
+        ("paper-exp2-single", {"float_altitude_m": 26_700.0}),
+        ("paper-exp1-dual", {"float_altitude_m": 26_700.0, "tow_ascent_rate_m_s": 3.0}),
+        ("paper-exp1-dual", {"tow_ascent_rate_m_s": 4.0}),  # the drag-crisis search, the slowest case
+        ("paper-exp1-dual", {"tow_free_lift_kg": 0.3}),
+        ("weather-balloon-totex-1200", {"ascent_rate_m_s": 5.0}),
+        ("weather-balloon-totex-1200", {"burst_altitude_m": 30_000.0}),
+    ],
+)
+def test_targets_without_flights_are_fast(scenario, targets):
+    # Issue: "Fast: closed-form or a root-finder on the equilibrium solvers ... except for a time-to-float target".
+    plan, t = _plan(scenario), targets_from(**targets)
+    plan_inflation(plan, t)  # warm: numba loaded, atmosphere table built
+    best = min(_timed(lambda: plan_inflation(plan, t)) for _ in range(3))
+    print(f"{scenario} {targets}: {best * 1000:.1f} ms")
+    assert best < 0.1
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
