@@ -1,6 +1,7 @@
 """Command line: ``python -m app.cli`` (installed as ``stratoplan``).
 
-Subcommands: simulate, compare, equilibrium, inflate, scenarios. Errors in
+Subcommands: simulate (one flight, or --ensemble N), compare, equilibrium,
+inflate, study, sounding, scenarios. Errors in
 the user's input print one line naming the field or file and exit 2.
 """
 
@@ -11,7 +12,7 @@ import json
 import sys
 from datetime import datetime, timezone
 
-from app import scenarios
+from app import cli_batches, scenarios
 from app.errors import StratoplanError
 from app.export.tables import json_safe as _clean
 from app.export.tables import write_trajectory_csv
@@ -104,6 +105,8 @@ def cmd_simulate(args) -> int:
     if args.sounding:
         sounding = read_sounding_file(args.sounding, args.sounding_format)
         env, extra = plans.environment_from_sounding(plan, sounding)
+    if args.ensemble is not None:
+        return cli_batches.run_ensemble(args, plan, env, _thermal_flag(args))
     pred = plans.run_plan(plan, thermal=_thermal_flag(args), environment=env)
     pred.metrics["_warnings"][:0] = extra
     if args.csv:
@@ -218,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per body per output step")
     s.add_argument("--sounding", metavar="FILE", help="fly through this radiosonde sounding instead of the plan's atmosphere")
     s.add_argument("--sounding-format", choices=FORMATS, help="the sounding's format (detected if omitted)")
+    cli_batches.add_ensemble_arguments(s)
     s.set_defaults(func=cmd_simulate)
     c = sub.add_parser("compare", help="simulate several plans and print their metrics side by side")
     c.add_argument("scenarios", nargs="+", metavar="SCENARIO")
@@ -247,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--levels", action="store_true", help="with --json: include every level (SI)")
     so.add_argument("--time", help="IGRA2 files: the sounding nearest this UTC time (default: the latest)")
     so.set_defaults(func=cmd_sounding)
+    cli_batches.add_study_parser(sub)
     sc = sub.add_parser("scenarios", help="list the bundled scenarios")
     sc.set_defaults(func=cmd_scenarios)
     return p
