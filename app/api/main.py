@@ -24,7 +24,8 @@ from app.export.tables import csv_text, geojson, unpack_tables
 from app.schemas.ensemble import EnsembleSpec
 from app.schemas.plan import LaunchPlan
 from app.schemas.study import StudyParameter, StudySpec
-from app.service import studies
+from app.schemas.inflation import InflationRequest
+from app.service import inflation, studies
 from app.service import predictions as svc
 from app.settings import Settings
 from app.soundings import SoundingError
@@ -385,6 +386,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if result is None:
             return problem(409, "Conflict", f"simulation {sim_id} is {row.status}; no trajectory yet")
         return Response(plot_png(unpack_tables(result.trajectory), result.events, row.plan.get("name", "")), media_type="image/png")
+
+    @v1.post("/inflation", summary="What to fill each balloon to, for float, ascent-rate, free-lift, time-to-float or burst targets")
+    def post_inflation(body: InflationRequest, session: DB):
+        plan = LaunchPlan.model_validate_json(svc.resolve_plan_json(session, body.plan, body.plan_id, body.scenario))
+        return inflation.inflation_response(plan, body.targets)
 
     @v1.get("/studies/presets", summary="Named parameter studies (the paper's Figs. 21-23)")
     def list_presets():

@@ -92,9 +92,10 @@ class InflationTargets(_Strict):
 
 
 class InflationRequest(_Strict):
-    """An inflation request: a plan (inline, or a bundled scenario's name) and the targets."""
+    """An inflation request: a plan (inline, a stored plan's id, or a bundled scenario's name) and the targets."""
 
     plan: LaunchPlan | None = Field(None, description="An inline launch plan")
+    plan_id: int | None = Field(None, description="A stored plan's id", examples=[1])
     scenario: str | None = Field(None, description="A bundled scenario's name", examples=["paper-exp1-dual"])
     targets: InflationTargets
 
@@ -105,8 +106,8 @@ class InflationRequest(_Strict):
 
     @model_validator(mode="after")
     def _one_plan(self):
-        if (self.plan is None) == (self.scenario is None):
-            raise ValueError("give exactly one of plan, scenario")
+        if sum(x is not None for x in (self.plan, self.plan_id, self.scenario)) != 1:
+            raise ValueError("give exactly one of plan, plan_id, scenario")
         return self
 
 

@@ -28,7 +28,6 @@ import numpy as np
 from pydantic import ValidationError
 from scipy.optimize import brentq
 
-from app import scenarios
 from app.errors import PlanError
 from app.export.tables import json_safe
 from app.physics import equilibrium as eq
@@ -37,7 +36,7 @@ from app.physics.atmosphere import Environment
 from app.physics.constants import MOLAR_MASS_AIR
 from app.physics.system import BALLOON_TYPES, LatexBalloon, Stack, ZeroPressureBalloon
 from app.schemas import plan as S
-from app.schemas.inflation import LATEX_TARGETS, TOW_TARGETS, InflationRequest, InflationTargets
+from app.schemas.inflation import LATEX_TARGETS, TOW_TARGETS, InflationTargets
 from app.service.plans import build_environment, build_stack, build_system, run_plan, station_stack
 
 TIME_TO_BURST_LEVELS = 200
@@ -184,14 +183,9 @@ def plan_json(plan: S.LaunchPlan) -> str:
     return json.dumps(plan.model_dump(mode="json", exclude_none=True), indent=2) + "\n"
 
 
-def inflation_response(request: InflationRequest) -> dict:
-    """The API's answer: the report and the filled plan (``plan``). A scenario
-    is a bundled name only: a service never reads a path it is given."""
-    if request.plan is not None:
-        plan = request.plan
-    else:
-        plan = scenarios.parse_plan(scenarios.bundled_plan_json(request.scenario), request.scenario)
-    report = plan_inflation(plan, request.targets)
+def inflation_response(plan: LaunchPlan, targets: InflationTargets) -> dict:
+    """The API's answer: the report and the filled plan (``plan``)."""
+    report = plan_inflation(plan, targets)
     report["plan"] = json.loads(plan_with_fills(plan, report).model_dump_json())
     return report
 

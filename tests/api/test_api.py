@@ -132,3 +132,19 @@ def test_malformed_json_and_missing_fields_are_4xx_problems(env):
     assert r.status_code == 404
     r = client.post("/v1/soundings", content=bytes(range(256)) * 100)
     assert r.status_code == 422 and "binary" in r.json()["detail"]
+
+
+def test_inflation_endpoint_reports_fills_and_the_filled_plan(env):
+    client, _ = env
+    r = client.post("/v1/inflation", json={"scenario": "weather-balloon-totex-1200", "targets": {"ascent_rate_m_s": 5.0}})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert {"balloons", "predicted_float_altitude_m", "predicted_burst_altitude_m", "predicted_ascent_rate_m_s"} <= set(out)
+    assert out["predicted_float_altitude_m"] is None and 30_000 < out["predicted_burst_altitude_m"] < 36_000
+    assert out["plan"]["stack"][0]["gas_mass_kg"] == pytest.approx(out["balloons"][0]["gas_mass_kg"])
+    # The filled plan is a plan: it can be stored and flown.
+    assert client.post("/v1/plans", json=out["plan"]).status_code == 201
+    r = client.post("/v1/inflation", json={"scenario": "weather-balloon-totex-1200", "targets": {"float_altitude_m": 30000}})
+    assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json")
+    r = client.post("/v1/inflation", json={"scenario": "weather-balloon-totex-1200", "targets": {}})
+    assert r.status_code == 422

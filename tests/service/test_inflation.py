@@ -20,7 +20,7 @@ from app.physics import equilibrium as eq
 from app.physics.atmosphere import standard_atmosphere
 from app.physics.constants import UNIVERSAL_GAS_CONSTANT
 from app.physics.gas import HELIUM
-from app.schemas.inflation import InflationReport, InflationRequest
+from app.schemas.inflation import InflationReport, InflationTargets
 from app.service import plans
 from app.service.inflation import inflation_response, plan_inflation, plan_json, plan_with_fills, targets_from
 
@@ -267,8 +267,7 @@ def test_report_has_the_issue_keys_and_plan_with_fills_replaces_every_rule():
 
 
 def test_api_answer_carries_the_filled_plan():
-    request = InflationRequest.model_validate({"scenario": "weather-balloon-totex-1200", "targets": {"ascent_rate_m_s": 5.0}})
-    out = inflation_response(request)
+    out = inflation_response(_plan("weather-balloon-totex-1200"), InflationTargets(ascent_rate_m_s=5.0))
     InflationReport.model_validate(out)
     assert out["plan"]["stack"][0]["gas_mass_kg"] == pytest.approx(out["balloons"][0]["gas_mass_kg"])
 
