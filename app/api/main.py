@@ -121,7 +121,7 @@ class SimulationCreate(BaseModel):
     ensemble: EnsembleSpec | None = Field(None, description="Run a Monte Carlo ensemble of the plan (its members "
                                           "and spreads); the result gains an 'ensemble' object")
 
-    model_config = {"json_schema_extra": {"examples": [
+    model_config = {"extra": "forbid", "json_schema_extra": {"examples": [
         {"scenario": "paper-exp1-dual", "thermal": True},
         {"scenario": "weather-balloon-totex-1200", "thermal": False, "ensemble": {"members": 50, "seed": 1}},
     ]}}
@@ -148,10 +148,15 @@ class StudyCreate(StudySpecFields):
     ]}}
 
     def spec(self) -> StudySpec | None:
-        if self.parameters is None and self.metrics is None:
+        """The request's spec, field by field over its preset's; None when
+        neither gives one."""
+        base = studies.preset(self.preset)[1] if self.preset else None
+        if base is None and self.parameters is None and self.metrics is None and self.mode is None:
             return None
         try:
-            return StudySpec(parameters=self.parameters or [], metrics=self.metrics or [], mode=self.mode or "flight")
+            return StudySpec(parameters=self.parameters if self.parameters is not None else (base.parameters if base else []),
+                             metrics=self.metrics if self.metrics is not None else (base.metrics if base else []),
+                             mode=self.mode or (base.mode if base else "flight"))
         except ValidationError as exc:
             err = exc.errors()[0]
             field = ".".join(str(x) for x in err["loc"]) or ("metrics" if "metric" in err["msg"] else "parameters")
@@ -251,6 +256,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return problem(422, "Unreadable sounding", str(exc), line=exc.line)
 
     @app.exception_handler(Conflict)
+    @app.exception_handler(svc.IdempotencyConflict)
     async def conflict(_request, exc):
         return problem(409, "Conflict", str(exc))
 
@@ -348,7 +354,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if status:
             q = q.where(SimulationRow.status == status)
         rows = session.execute(q.limit(limit).offset(offset)).scalars().all()
-        return {"items": [_simulation_json(r, None) for r in rows]}
+        return {"items": [_simulation_json(r, None, live_progress(session, r)) for r in rows]}
 
     @v1.get("/simulations/{sim_id}", summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)")
     def get_simulation(sim_id: int, session: DB):
@@ -414,7 +420,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         q = select(SimulationRow).where(SimulationRow.kind == "study").order_by(SimulationRow.id.desc())
         if status:
             q = q.where(SimulationRow.status == status)
-        return {"items": [_study_json(r, None) for r in session.execute(q.limit(limit).offset(offset)).scalars()]}
+        rows = session.execute(q.limit(limit).offset(offset)).scalars().all()
+        return {"items": [_study_json(r, None, live_progress(session, r)) for r in rows]}
 
     @v1.get("/studies/{study_id}", summary="A study: state, progress and, when done, its table")
     def get_study(study_id: int, session: DB):

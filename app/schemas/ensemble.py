@@ -3,8 +3,10 @@ spread of each uncertain input (all spreads are 1 sigma unless stated).
 
 Defaults and their sources:
 
-- gas mass (free lift) 2 %: a crew weighs the neck lift to about 20-50 g of a
-  1-2 kg free lift; the CUSF burst calculator's users quote +-2-5 %.
+- gas mass 1 %: the lift gas each balloon gets, against the plan's. A crew
+  weighs the neck lift to about 20-50 g; 1 % of the gas is 1 % of the gross
+  lift: 22 g on paper-exp1-dual's balance balloon (2.21 kg gross lift, of
+  which 62 g is free lift) and 34 g on a Totex 1200 g filled for 5 m/s.
 - drag coefficient 5 %: the scatter of sphere and balloon drag data about the
   Li (2025) correlation (physics-model.md 4) at one Reynolds number.
 - burst diameter: a Weibull spread with a 7 % coefficient of variation
@@ -34,8 +36,9 @@ class EnsembleSpec(BaseModel):
 
     members: int = Field(100, ge=1, le=5000, description="Number of members", examples=[200])
     seed: int = Field(0, ge=0, le=2**63 - 1, description="Seed of the member generators", examples=[42])
-    gas_mass_sigma_fraction: float = Field(0.02, ge=0, le=0.5, examples=[0.02],
-                                           description="1-sigma relative error of each balloon's gas mass (its free lift) [-]")
+    gas_mass_sigma_fraction: float = Field(0.01, ge=0, le=0.5, examples=[0.01],
+                                           description="1-sigma relative error of each balloon's gas mass [-] (1 % of the gas "
+                                                       "is 1 % of the gross lift: 22 g on paper-exp1-dual's balance balloon)")
     drag_coefficient_sigma_fraction: float = Field(0.05, ge=0, le=0.5, examples=[0.05],
                                                    description="1-sigma relative error of each component's drag coefficient [-]")
     burst_diameter_cv: float = Field(0.07, ge=0, le=0.5, examples=[0.07],

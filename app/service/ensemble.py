@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pyproj import Proj
 from scipy.special import gamma as _gamma
+from scipy.special import gammaln
 from scipy.optimize import brentq
 
 from app.physics.atmosphere import Environment
@@ -82,11 +83,12 @@ def _sun_table(latitude_deg: float, longitude_deg: float, origin_unix_s: float, 
 
 
 def weibull_shape_for_cv(cv: float) -> float:
-    """Weibull shape k whose coefficient of variation is ``cv``:
-    cv^2 = Gamma(1 + 2/k) / Gamma(1 + 1/k)^2 - 1 (k ~ 1.2/cv for small cv)."""
+    """Weibull shape k whose coefficient of variation is ``cv`` (> 0):
+    cv^2 = Gamma(1 + 2/k) / Gamma(1 + 1/k)^2 - 1, written with log-gamma and
+    expm1 so it stays exact for the large k of a small spread (k ~ 1.28/cv)."""
     def f(k):
-        return math.sqrt(_gamma(1 + 2 / k) / _gamma(1 + 1 / k) ** 2 - 1) - cv
-    return brentq(f, 0.2, 2000.0)
+        return math.sqrt(math.expm1(gammaln(1 + 2 / k) - 2 * gammaln(1 + 1 / k))) - cv
+    return brentq(f, 0.2, 1e8, xtol=1e-9, rtol=1e-12)
 
 
 def draw(spec: EnsembleSpec, index: int, n_components: int) -> dict:
@@ -99,7 +101,7 @@ def draw(spec: EnsembleSpec, index: int, n_components: int) -> dict:
     z_speed, z_dir, u_launch = rng.standard_normal(), rng.standard_normal(), rng.random()
     z_solar = rng.standard_normal(n_components)
     z_ir = rng.standard_normal(n_components)
-    if spec.burst_diameter_cv > 0:
+    if spec.burst_diameter_cv >= 1e-6:  # below it the spread is under a micrometre of a 6-8 m balloon
         k = weibull_shape_for_cv(spec.burst_diameter_cv)
         burst = (-np.log1p(-u_burst)) ** (1.0 / k) / _gamma(1.0 + 1.0 / k)  # mean 1
     else:
@@ -123,9 +125,12 @@ def _film(f: FilmMaterial, solar: float, ir: float) -> FilmMaterial:
         return f
     a_s = min(f.solar_absorptivity * solar, 1.0 - f.solar_reflectivity)
     a_ir = min(f.ir_absorptivity * ir, 1.0 - f.ir_reflectivity)
+    # Emissivity moves with the IR absorptivity it was given with (after the
+    # cap), so a film that obeys Kirchhoff (eps = alpha_IR) still does.
+    eps = f.emissivity * (a_ir / f.ir_absorptivity) if f.ir_absorptivity > 0 else f.emissivity
     return replace(f, solar_absorptivity=a_s, solar_transmissivity=1.0 - a_s - f.solar_reflectivity,
                    ir_absorptivity=a_ir, ir_transmissivity=1.0 - a_ir - f.ir_reflectivity,
-                   emissivity=min(f.emissivity * ir, 1.0))
+                   emissivity=min(eps, 1.0))
 
 
 def perturbed(ctx: EnsembleContext, x: dict) -> tuple[FlightSystem, Environment, SunTable | None]:
@@ -179,7 +184,6 @@ def run_member(ctx: EnsembleContext, spec: EnsembleSpec, index: int) -> dict:
         "failed": verdict["failed"],
         "float_point": float_point,
         "landing_points": landings,
-        "inputs": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in x.items()},
     }
 
 

@@ -30,27 +30,37 @@ from app.store.models import ResultRow, SimulationRow
 _BEAT_S = 1.0
 
 
+class JobLost(StratoplanError):
+    """The running job is no longer this worker's (cancelled, or reclaimed)."""
+
+
 def work_one(session_factory, worker_id: str, lease_s: float, max_attempts: int) -> int | None:
-    """Reclaim expired leases, claim one job and run it to its final state,
-    renewing the lease (and reporting progress) from a second thread while it
-    runs. Returns the job id, or None when the queue is empty."""
+    """Reclaim expired leases, settle batches left unsettled, claim one job
+    and run it to its final state, renewing the lease (and reporting
+    progress) from a second thread while it runs. Returns the job id, or None
+    when the queue is empty."""
     with session_factory() as session:
-        for _job, parent_id, failed in queue.reclaim_expired(session, max_attempts):
-            if parent_id is not None and failed:
-                settle(session, parent_id)
+        queue.reclaim_expired(session, max_attempts)
+        # A batch whose chunks are all finished but which is still live: its
+        # last worker died before settling it, or a chunk failed on reclaim.
+        for parent_id in queue.stalled_batches(session):
+            settle(session, parent_id)
         job = queue.claim(session, worker_id, lease_s)
         if job is None:
             return None
-        stop = threading.Event()
+        stop, lost = threading.Event(), threading.Event()
         progress = {"value": None}
 
         def beat():
             with session_factory() as s2:
                 while not stop.wait(min(lease_s / 3.0, _BEAT_S)):
                     if not queue.heartbeat(s2, job.id, worker_id, lease_s, progress["value"]):
+                        lost.set()
                         return
 
         def report(fraction: float) -> None:
+            if lost.is_set():  # cancelled or reclaimed: stop flying members nobody will keep
+                raise JobLost(f"job {job.id} is no longer {worker_id}'s")
             progress["value"] = float(fraction)
 
         t = threading.Thread(target=beat, daemon=True)
@@ -113,7 +123,12 @@ def settle(session: Session, parent_id: int) -> bool:
     try:
         result = _summarise(session, parent, items)
     except StratoplanError as exc:
+        session.rollback()
         return queue.finish_batch(session, parent_id, None, f"summary failed: {exc}")
+    except Exception as exc:  # a bug must fail the batch with its reason, not the worker
+        session.rollback()
+        return queue.finish_batch(session, parent_id, None,
+                                  f"summary failed: {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
     return queue.finish_batch(session, parent_id, result)
 
 

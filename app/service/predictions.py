@@ -36,6 +36,10 @@ class NotFound(StratoplanError):
     """No such record."""
 
 
+class IdempotencyConflict(StratoplanError):
+    """An Idempotency-Key reused for a request of another kind."""
+
+
 def store_sounding(session: Session, data: bytes | str, fmt: str | None = None, source: str = "upload") -> SoundingRow:
     """Parse and store a sounding (raises SoundingError naming the line)."""
     s = read_sounding(data, fmt, source)
@@ -105,7 +109,7 @@ def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | N
     a repeated Idempotency-Key returns the first job. An ensemble is a parent
     row with chunk jobs of its members."""
     if idempotency_key:
-        existing = _by_key(session, idempotency_key)
+        existing = _by_key(session, idempotency_key, ("flight", "ensemble"))
         if existing is not None:
             return existing, False
     body = resolve_plan_json(session, plan, plan_id, scenario)
@@ -129,7 +133,7 @@ def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan |
     preset gives the base plan, the spec and the thermal choice; a request's
     own spec or thermal flag replaces the preset's."""
     if idempotency_key:
-        existing = _by_key(session, idempotency_key)
+        existing = _by_key(session, idempotency_key, ("study",))
         if existing is not None:
             return existing, False
     if preset is not None:
@@ -156,8 +160,13 @@ def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan |
     return enqueue(session, values, [{"start": a, "stop": b} for a, b in chunks])
 
 
-def _by_key(session: Session, key: str) -> SimulationRow | None:
-    return session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == key)).scalar_one_or_none()
+def _by_key(session: Session, key: str, kinds: tuple[str, ...]) -> SimulationRow | None:
+    """The job a repeated Idempotency-Key names, if it is of one of ``kinds``."""
+    row = session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == key)).scalar_one_or_none()
+    if row is not None and row.kind not in kinds:
+        raise IdempotencyConflict(f"Idempotency-Key {key!r} was used for {row.kind} {row.id}, not for a "
+                                  f"{' or '.join(kinds)}; use a new key")
+    return row
 
 
 def enqueue(session: Session, values: dict, chunks: list[dict] | None = None) -> tuple[SimulationRow, bool]:
@@ -180,7 +189,8 @@ def enqueue(session: Session, values: dict, chunks: list[dict] | None = None) ->
         session.rollback()
         if values["idempotency_key"] is None:
             raise
-        return _by_key(session, values["idempotency_key"]), False
+        kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
+        return _by_key(session, values["idempotency_key"], kinds), False
     return SimulationRow(id=new_id, **values), True
 
 

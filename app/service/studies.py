@@ -49,7 +49,9 @@ def context(plan: LaunchPlan, spec: StudySpec, environment: Environment | None =
     ctx = StudyContext(data, P.build_system(plan, env), env, thermal,
                        env.measured_top_m if math.isfinite(env.measured_top_m) else None)
     for i, p in enumerate(spec.parameters):
-        _locate(data, p.path, f"parameters.{i}.path")
+        node, key = _locate(data, p.path, f"parameters.{i}.path")
+        if key not in _FILL_RULES:  # a fill rule may be unset (null) in the base plan; anything else must be a number
+            base_value(ctx, p.path, f"parameters.{i}.path")
         if p.relative_to is not None:
             base_value(ctx, p.relative_to, f"parameters.{i}.relative_to")
     return ctx
@@ -63,7 +65,7 @@ def _locate(data: dict, path: str, field: str) -> tuple[dict, str]:
         if isinstance(node, list):
             match = [c for c in node if isinstance(c, dict) and c.get("name") == key]
             if not match:
-                names = ", ".join(c.get("name", "?") for c in node)
+                names = ", ".join(str(c.get("name", "?")) for c in node if isinstance(c, dict)) or "no named items"
                 raise PlanError(field, f"{'.'.join(parts[:depth])} has no component {key!r} (it has {names})")
             node = match[0]
         elif isinstance(node, dict) and isinstance(node.get(key), (dict, list)):
@@ -101,7 +103,7 @@ def point_plan(ctx: StudyContext, spec: StudySpec, values: tuple[float, ...]) ->
     for i, (p, v) in enumerate(zip(spec.parameters, values)):
         x = v * base_value(ctx, p.relative_to) if p.relative_to is not None else v
         node, key = _locate(data, p.path, f"parameters.{i}.path")
-        if key == "gas_mass_kg":
+        if key in _FILL_RULES:  # a balloon has one fill rule: the swept one replaces the plan's
             for rule in _FILL_RULES:
                 if rule in node:
                     node[rule] = None

@@ -41,8 +41,8 @@ def claim(session: Session, worker_id: str, lease_s: float) -> SimulationRow | N
         row.status, row.worker_id, row.lease_until = "running", worker_id, until
         row.started_at = row.started_at or now
         row.attempts += 1
-        _start_parent(session, row.parent_id, now)
         session.commit()
+        _start_parent(session, row.parent_id, now)
         return row
     # SQLite: one UPDATE ... RETURNING; a single statement holds the database's
     # write lock from its read to its write, so two workers cannot claim one job.
@@ -50,24 +50,30 @@ def claim(session: Session, worker_id: str, lease_s: float) -> SimulationRow | N
         text(
             "UPDATE simulations SET status='running', worker_id=:w, lease_until=:u, attempts=attempts+1, "
             "started_at=COALESCE(started_at, :n) "
-            "WHERE id = (SELECT id FROM simulations WHERE status='queued' AND kind IN ('flight', 'chunk') "
+            f"WHERE id = (SELECT id FROM simulations WHERE status='queued' AND kind IN ({_CLAIMABLE_SQL}) "
             "ORDER BY created_at, id LIMIT 1) "
             "AND status='queued' RETURNING id, parent_id"
         ),
         {"w": worker_id, "u": until, "n": now},
     ).first()
-    if res is not None:
-        _start_parent(session, res[1], now)
     session.commit()
     if res is None:
         return None
+    _start_parent(session, res[1], now)
     return session.get(SimulationRow, res[0], populate_existing=True)
 
 
+_CLAIMABLE_SQL = ", ".join(f"'{k}'" for k in CLAIMABLE_KINDS)  # constants of the schema, not user input
+
+
 def _start_parent(session: Session, parent_id: int | None, now) -> None:
+    """Mark a chunk's batch running, in a transaction of its own: locking the
+    parent inside the claim would lock chunk then parent, the reverse of
+    cancel and settle (a deadlock on PostgreSQL)."""
     if parent_id is not None:
         session.execute(update(SimulationRow).where(SimulationRow.id == parent_id, SimulationRow.status == "queued")
                         .values(status="running", started_at=now))
+        session.commit()
 
 
 def heartbeat(session: Session, job_id: int, worker_id: str, lease_s: float, progress: float | None = None) -> bool:
@@ -114,23 +120,44 @@ def cancel(session: Session, job_id: int) -> bool:
     """Cancel queued or running work, a batch with its unfinished chunks."""
     live = ("queued", "running")
     values = {"status": "cancelled", "finished_at": _now(), "lease_until": None}
+    # Chunks before their batch: every transaction locks chunk rows before
+    # the parent row (claim, cancel, settle), so PostgreSQL cannot deadlock.
+    session.execute(update(SimulationRow).where(SimulationRow.parent_id == job_id, SimulationRow.status.in_(live))
+                    .values(**values))
     n = session.execute(update(SimulationRow).where(SimulationRow.id == job_id, SimulationRow.status.in_(live))
                         .values(**values)).rowcount
-    if n == 1:
-        session.execute(update(SimulationRow).where(SimulationRow.parent_id == job_id, SimulationRow.status.in_(live))
-                        .values(**values))
+    if n != 1:
+        session.rollback()
+        return False
     session.commit()
-    return n == 1
+    return True
 
 
 def lock_parent(session: Session, parent_id: int) -> SimulationRow:
     """The batch row, locked for this transaction where the database can
     (PostgreSQL: FOR UPDATE, so two workers finishing its last chunks settle
-    it one after the other; SQLite serialises writers anyway)."""
+    it one after the other). SQLite takes no lock here: both may summarise,
+    and finish_batch's guarded update stores one result."""
     q = select(SimulationRow).where(SimulationRow.id == parent_id).execution_options(populate_existing=True)
     if session.bind.dialect.name == "postgresql":
         q = q.with_for_update()
     return session.execute(q).scalar_one()
+
+
+def stalled_batches(session: Session) -> list[int]:
+    """Live batches that can be settled now: none of their chunks is queued
+    or running (the last one finished but its worker died before settling),
+    or one has failed (reclaimed past its attempts: the batch fails now)."""
+    live = ("queued", "running")
+    parent = SimulationRow.__table__.alias("p")
+    busy = (select(SimulationRow.id).where(SimulationRow.parent_id == parent.c.id, SimulationRow.status.in_(live))
+            .correlate(parent).exists())
+    failed = (select(SimulationRow.id).where(SimulationRow.parent_id == parent.c.id, SimulationRow.status == "failed")
+              .correlate(parent).exists())
+    q = select(parent.c.id).where(parent.c.kind.in_(("ensemble", "study")), parent.c.status.in_(live), ~busy | failed)
+    ids = [int(i) for i in session.execute(q).scalars()]
+    session.rollback()
+    return ids
 
 
 def chunk_states(session: Session, parent_id: int) -> dict[str, int]:
@@ -153,6 +180,10 @@ def finish_batch(session: Session, parent_id: int, result: ResultRow | None, err
     now = _now()
     values = {"finished_at": now, "lease_until": None}
     values.update({"status": "succeeded", "progress": 1.0} if error is None else {"status": "failed", "error": error})
+    if error is not None:
+        session.execute(update(SimulationRow).where(SimulationRow.parent_id == parent_id,
+                                                    SimulationRow.status.in_(("queued", "running")))
+                        .values(status="cancelled", finished_at=now, lease_until=None))
     n = session.execute(update(SimulationRow).where(SimulationRow.id == parent_id,
                                                     SimulationRow.status.in_(("queued", "running"))).values(**values)).rowcount
     if n != 1:
@@ -160,10 +191,6 @@ def finish_batch(session: Session, parent_id: int, result: ResultRow | None, err
         return False
     if error is None:
         session.add(result)
-    else:
-        session.execute(update(SimulationRow).where(SimulationRow.parent_id == parent_id,
-                                                    SimulationRow.status.in_(("queued", "running")))
-                        .values(status="cancelled", finished_at=now, lease_until=None))
     session.commit()
     return True
 

@@ -109,3 +109,77 @@ def test_custom_study_and_its_errors(env):
     assert r.status_code == 422 and "time_to_party_s" in r.json()["detail"]
     r = client.post("/v1/studies", json={"preset": "paper-fig99"})
     assert r.status_code == 422 and r.json()["field"] == "preset"
+
+
+def test_a_batch_whose_last_worker_died_before_settling_is_settled_by_the_next(env, tmp_path):
+    client, work = env
+    from app.service import jobs as J
+    from app.store import queue
+    from app.store.db import make_engine, make_sessionmaker
+
+    sim = client.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200", "thermal": False,
+                                               "ensemble": {"members": 5}}).json()
+    factory = make_sessionmaker(make_engine(f"sqlite:///{tmp_path}/batch.db"))
+    with factory() as s:  # a worker runs the only chunk and dies before settle()
+        chunk = queue.claim(s, "doomed", 60)
+        assert queue.complete(s, chunk.id, "doomed", J.run_chunk(s, chunk))
+    assert client.get(f"/v1/simulations/{sim['id']}").json()["status"] == "running"
+    work()
+    assert client.get(f"/v1/simulations/{sim['id']}").json()["status"] == "succeeded"
+
+
+def test_a_summary_that_raises_fails_the_batch_not_the_worker(env, monkeypatch):
+    client, work = env
+    from app.service import ensemble as E
+
+    def broken(*_a, **_k):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(E, "summarise", broken)
+    sim = client.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200", "thermal": False,
+                                               "ensemble": {"members": 5}}).json()
+    work()
+    done = client.get(f"/v1/simulations/{sim['id']}").json()
+    assert done["status"] == "failed" and "RuntimeError: boom" in done["error"]
+
+
+def test_an_idempotency_key_is_not_shared_across_kinds(env):
+    client, _ = env
+    h = {"Idempotency-Key": "k1"}
+    assert client.post("/v1/simulations", json={"scenario": "paper-exp1-dual"}, headers=h).status_code == 202
+    r = client.post("/v1/studies", json={"preset": "paper-fig23-payload-helium"}, headers=h)
+    assert r.status_code == 409 and "k1" in r.json()["detail"]
+
+
+def test_a_request_overrides_its_preset_field_by_field(env):
+    client, _ = env
+    r = client.post("/v1/studies", json={"preset": "paper-fig23-payload-helium", "metrics": ["equilibrium_altitude_m"]})
+    study = r.json()["study"]
+    assert r.status_code == 202 and study["metrics"] == ["equilibrium_altitude_m"] and study["mode"] == "equilibrium"
+    assert len(study["parameters"]) == 2  # the preset's
+    r = client.post("/v1/studies", json={"preset": "paper-fig21-22-tow-ratio", "mode": "equilibrium"})
+    assert r.status_code == 422 and "time_to_float_s" in r.json()["detail"]  # a flight metric in equilibrium mode
+
+
+def test_study_paths_that_are_not_numbers_are_named(env):
+    client, _ = env
+    base = {"scenario": "paper-exp1-dual", "metrics": ["time_to_float_s"]}
+    for path in ("notes.x.y", "name", "stack.payload.type"):
+        r = client.post("/v1/studies", json={**base, "parameters": [{"path": path, "values": [1]}]})
+        assert r.status_code == 422 and r.json()["field"] == "parameters.0.path", (path, r.text)
+
+
+def test_sweeping_a_fill_rule_replaces_the_plans(env):
+    client, work = env
+    body = {"scenario": "paper-exp1-dual", "thermal": False, "metrics": ["lifts_off", "burst_altitude_m"],
+            "parameters": [{"path": "stack.balance_balloon.free_lift_kg", "values": [0.05, 0.1]}]}
+    loc = client.post("/v1/studies", json=body).headers["location"]
+    work()
+    points = client.get(loc).json()["result"]["points"]
+    assert [p["error"] for p in points] == [None, None] and all(p["metrics"]["lifts_off"] for p in points)
+
+
+def test_a_misspelt_field_is_an_error_not_a_single_flight(env):
+    client, _ = env
+    r = client.post("/v1/simulations", json={"scenario": "paper-exp1-dual", "ensembel": {"members": 10}})
+    assert r.status_code == 422 and "ensembel" in r.json()["detail"]

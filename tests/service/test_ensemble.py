@@ -119,3 +119,20 @@ def test_ellipses_hold_the_normal_share_of_a_normal_cloud():
     r2 = (x / one["semi_major_m"]) ** 2 + (y / one["semi_minor_m"]) ** 2
     assert np.mean(r2 <= 1) == pytest.approx(0.393, abs=0.03)
     assert np.mean(r2 <= 4) == pytest.approx(0.865, abs=0.03)
+
+
+def test_tiny_burst_spreads_still_have_a_shape():
+    # k ~ pi / (sqrt(6) cv) for small cv (the Weibull's Gumbel limit).
+    assert E.weibull_shape_for_cv(1e-4) == pytest.approx(math.pi / math.sqrt(6) / 1e-4, rel=1e-3)
+    spec = EnsembleSpec(members=1, burst_diameter_cv=1e-4)
+    assert E.draw(spec, 0, 1)["burst_diameter_factor"][0] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_perturbed_films_keep_kirchhoff_and_sum_to_one():
+    from app.physics.thermal import LATEX
+
+    for ir in (0.8, 1.0, 1.3):
+        f = E._film(LATEX, 1.2, ir)
+        assert f.solar_absorptivity + f.solar_transmissivity + f.solar_reflectivity == pytest.approx(1.0)
+        assert f.ir_absorptivity + f.ir_transmissivity + f.ir_reflectivity == pytest.approx(1.0)
+        assert f.emissivity / f.ir_absorptivity == pytest.approx(LATEX.emissivity / LATEX.ir_absorptivity)

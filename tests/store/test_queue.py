@@ -155,3 +155,40 @@ def test_concurrent_workers_claim_each_job_exactly_once(factory):
     for t in threads:
         t.join()
     assert sorted(claimed) == ids
+
+
+def _ensemble(factory, members=10):
+    from app.schemas.ensemble import EnsembleSpec
+
+    with factory() as s:
+        row, _ = svc.submit(s, scenario="weather-balloon-totex-1200", thermal=False, ensemble=EnsembleSpec(members=members))
+        return row.id
+
+
+def test_batches_are_never_claimed_and_start_with_their_first_chunk(factory):
+    parent = _ensemble(factory)
+    with factory() as s:
+        chunk = queue.claim(s, "w1", 60)
+        assert chunk.kind == "chunk" and chunk.parent_id == parent
+        assert s.get(SimulationRow, parent, populate_existing=True).status == "running"
+        while (c := queue.claim(s, "w1", 60)) is not None:
+            assert c.kind == "chunk"
+
+
+def test_cancel_takes_the_batch_and_its_chunks_and_a_stalled_batch_is_settled(factory):
+    parent = _ensemble(factory)
+    with factory() as s:
+        running = queue.claim(s, "w1", 60)
+        assert queue.cancel(s, parent)
+        states = {r.status for r in s.query(SimulationRow).filter(SimulationRow.parent_id == parent)}
+        assert states == {"cancelled"} and not queue.complete(s, running.id, "w1", ResultRow(
+            simulation_id=running.id, metrics={}, warnings=[], events=[], verdict={}, trajectory=b""))
+        assert not queue.cancel(s, parent)  # already settled
+    other = _ensemble(factory, members=5)
+    with factory() as s:  # its only chunk finishes, then its worker dies before settling
+        chunk = queue.claim(s, "w2", 60)
+        assert queue.complete(s, chunk.id, "w2", jobs.run_chunk(s, chunk))
+        assert queue.stalled_batches(s) == [other]
+    assert jobs.work_one(factory, "w3", 60, 3) is None
+    with factory() as s:
+        assert s.get(SimulationRow, other).status == "succeeded" and queue.stalled_batches(s) == []
