@@ -28,6 +28,7 @@ sys.path.insert(0, str(ROOT))
 from app.store.migrate import upgrade  # noqa: E402
 
 N_JOBS, N_CLIENTS = 1000, 20
+CLIENT_PROCESSES = int(os.environ.get("LOAD_CLIENT_PROCESSES", "2"))
 BODY = {"scenario": "weather-balloon-totex-1200", "thermal": False}
 
 
@@ -40,15 +41,13 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def _flood(base: str) -> list[float]:
-    """N_CLIENTS concurrent clients (asyncio tasks, each with its own
-    connection), each posting its share back to back; per-request latency [ms].
-    One event loop rather than threads: 20 threads behind one GIL would add
-    their own switching delay to the measured tail."""
+async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> list[float]:
+    """``n_clients`` concurrent clients (asyncio tasks, each with its own
+    connection) posting ``n_jobs`` in all, back to back; latencies [ms]."""
     latencies = []
 
     async def client(c: httpx.AsyncClient):
-        for _ in range(N_JOBS // N_CLIENTS):
+        for _ in range(n_jobs // n_clients):
             t0 = time.perf_counter()
             r = await c.post("/v1/simulations", json=BODY)
             latencies.append((time.perf_counter() - t0) * 1000)
@@ -58,15 +57,45 @@ async def _flood(base: str) -> list[float]:
 
     # Open every client and its connection before the clock starts: creating
     # an httpx client costs ~20 ms of CPU, which would land in the others' latency.
-    clients = [httpx.AsyncClient(base_url=base, timeout=60) for _ in range(N_CLIENTS)]
+    clients = [httpx.AsyncClient(base_url=base, timeout=60) for _ in range(n_clients)]
     for c in clients:
         await c.get("/health")
+    if barrier is not None:
+        barrier.wait()
     try:
         await asyncio.gather(*(client(c) for c in clients))
     finally:
         for c in clients:
             await c.aclose()
     return latencies
+
+
+def _client_process(base, n_clients, n_jobs, barrier, out):
+    cpu0 = time.process_time()
+    lat = asyncio.run(_flood(base, n_clients, n_jobs, barrier))
+    out.put((lat, time.process_time() - cpu0))
+
+
+def flood(base: str) -> tuple[list[float], float]:
+    """N_CLIENTS clients in CLIENT_PROCESSES processes (one event loop each;
+    one Python process cannot drive 20 clients without its own CPU queue
+    landing in the measured latency). Returns (latencies [ms], client CPU [s],
+    wall time from the start signal to the last answer [s])."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, out = ctx.Barrier(CLIENT_PROCESSES + 1), ctx.Queue()
+    procs = [ctx.Process(target=_client_process, args=(base, N_CLIENTS // CLIENT_PROCESSES, N_JOBS // CLIENT_PROCESSES,
+                                                        barrier, out)) for _ in range(CLIENT_PROCESSES)]
+    for p in procs:
+        p.start()
+    barrier.wait()
+    t0 = time.perf_counter()
+    results = [out.get(timeout=300) for _ in procs]
+    wall = time.perf_counter() - t0
+    for p in procs:
+        p.join()
+    return [x for lat, _ in results for x in lat], sum(cpu for _, cpu in results), wall
 
 
 def main():
@@ -99,12 +128,10 @@ def main():
                     print(json.dumps({"name": "end_to_end_single_ms", "value": round((time.perf_counter() - t0) * 1000, 1)}))
         worker.send_signal(signal.SIGTERM)  # measure the API alone while the flood arrives
         worker.wait(timeout=60)
-        cpu0, api_cpu0 = time.process_time(), _cpu_s(api.pid)
-        t0 = time.perf_counter()
-        latencies = asyncio.run(_flood(base))
-        wall = time.perf_counter() - t0
+        api_cpu0 = _cpu_s(api.pid)
+        latencies, client_cpu, wall = flood(base)
         print(json.dumps({"name": "submit_cpu_ms_per_request_api", "value": round((_cpu_s(api.pid) - api_cpu0) / N_JOBS * 1000, 2)}))
-        print(json.dumps({"name": "submit_cpu_ms_per_request_clients", "value": round((time.process_time() - cpu0) / N_JOBS * 1000, 2)}))
+        print(json.dumps({"name": "submit_cpu_ms_per_request_clients", "value": round(client_cpu / N_JOBS * 1000, 2)}))
         latencies.sort()
         print(json.dumps({"name": "submit_p50_ms", "value": round(statistics.median(latencies), 1)}))
         print(json.dumps({"name": "submit_p99_ms", "value": round(latencies[int(0.99 * len(latencies)) - 1], 1)}))

@@ -7,6 +7,7 @@ import functools
 import io
 import json
 import math
+from types import MappingProxyType
 
 import numpy as np
 from sqlalchemy import insert, select
@@ -25,7 +26,7 @@ from app.service import studies as St
 from app.service.verdict import evaluate
 from app.soundings import Sounding, read_sounding
 from app.store import queue
-from app.store.db import write_lock
+from app.store.db import RawJSON, write_lock
 from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow, utcnow
 
 _SOUNDING_ARRAYS = ("height_m", "pressure_Pa", "temperature_K", "dewpoint_K", "wind_speed_m_s", "wind_direction_deg",
@@ -115,10 +116,9 @@ def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | N
     body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
         get(session, SoundingRow, sounding_id)
-    check_buildable(body)  # fail now, with the field, not later in the worker
-    plan_data = json.loads(body)
-    values = {"plan": plan_data, "sounding_id": sounding_id, "idempotency_key": idempotency_key,
-              "thermal": plan_data["options"]["thermal"] if thermal is None else thermal}
+    plan_thermal = check_buildable(body)  # fail now, with the field, not later in the worker
+    values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key,
+              "thermal": plan_thermal if thermal is None else thermal}
     if ensemble is None:
         return enqueue(session, values)
     chunks = chunk_ranges(ensemble.members)
@@ -149,13 +149,11 @@ def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan |
         body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
         get(session, SoundingRow, sounding_id)
-    check_buildable(body)
-    base = LaunchPlan.model_validate_json(body)
-    St.context(base, spec)  # every path exists (PlanError naming the parameter)
-    plan_data = json.loads(body)
+    plan_thermal = check_buildable(body)
+    St.context(LaunchPlan.model_validate_json(body), spec)  # every path exists (PlanError naming the parameter)
     chunks = chunk_ranges(len(St.grid(spec)), target_chunks=16, min_size=1, max_size=10)
-    values = {"plan": plan_data, "sounding_id": sounding_id, "idempotency_key": idempotency_key, "kind": "study",
-              "thermal": plan_data["options"]["thermal"] if thermal is None else thermal,
+    values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key, "kind": "study",
+              "thermal": plan_thermal if thermal is None else thermal,
               "spec": {"study": spec.model_dump(), "thermal": thermal, "preset": preset, "chunks": len(chunks)}}
     return enqueue(session, values, [{"start": a, "stop": b} for a, b in chunks])
 
@@ -191,17 +189,25 @@ def enqueue(session: Session, values: dict, chunks: list[dict] | None = None) ->
             raise
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
         return _by_key(session, values["idempotency_key"], kinds), False
-    return SimulationRow(id=new_id, **values), True
+    # The representation reads the stored plan as data: a read-only parse, once per distinct plan.
+    return SimulationRow(id=new_id, **{**values, "plan": _plan_view(values["plan"])}), True
 
 
 @functools.lru_cache(maxsize=512)
-def check_buildable(plan_json: str) -> None:
+def _plan_view(plan_json: str) -> MappingProxyType:
+    return MappingProxyType(json.loads(plan_json))
+
+
+@functools.lru_cache(maxsize=512)
+def check_buildable(plan_json: str) -> bool:
     """Build the physics system of a plan (its fills solved) and raise the
-    PlanError naming the field if it cannot be built. A pure function of the
-    plan, so a plan resubmitted every morning is checked once per process
-    (an exception is not cached: a bad plan is checked again each time)."""
+    PlanError naming the field if it cannot be built; returns the plan's
+    thermal option. A pure function of the plan, so a plan resubmitted every
+    morning is checked once per process (an exception is not cached: a bad
+    plan is checked again each time)."""
     plan = LaunchPlan.model_validate_json(plan_json)
     P.build_system(plan, P.build_environment(plan))
+    return plan.options.thermal
 
 
 def job_environment(session: Session, job: SimulationRow, plan: LaunchPlan):

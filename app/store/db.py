@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import threading
 import weakref
 from pathlib import Path
@@ -12,12 +13,23 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 
+class RawJSON(str):
+    """JSON text that is already serialised: a JSON column stores it as it is
+    (a submitted plan is validated to canonical JSON once; dumping it again
+    per insert cost a tenth of a submission's CPU)."""
+
+
+def _json_serializer(value) -> str:
+    return value if isinstance(value, RawJSON) else json.dumps(value)
+
+
 def make_engine(url: str) -> Engine:
     """An engine for ``url``; SQLite gets WAL, a busy timeout and foreign keys."""
     if url.startswith("sqlite:///") and not url.startswith("sqlite:///:memory:"):
         Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
     is_sqlite = url.startswith("sqlite")
-    engine = create_engine(url, connect_args={"timeout": 30} if is_sqlite else {}, pool_pre_ping=not is_sqlite)
+    engine = create_engine(url, connect_args={"timeout": 30} if is_sqlite else {}, pool_pre_ping=not is_sqlite,
+                           json_serializer=_json_serializer)
     if is_sqlite:
 
         @event.listens_for(engine, "connect")
