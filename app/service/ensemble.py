@@ -24,8 +24,8 @@ from scipy.special import gammaln
 from scipy.optimize import brentq
 
 from app.physics.atmosphere import Environment
-from app.physics.metrics import compute_metrics
-from app.physics.simulate import simulate
+from app.physics.metrics import METRIC_KEYS, compute_metrics
+from app.physics.simulate import SimulationError, simulate
 from app.physics.sun import SunTable
 from app.physics.system import (
     BALLOON_TYPES,
@@ -166,8 +166,12 @@ def perturbed(ctx: EnsembleContext, x: dict) -> tuple[FlightSystem, Environment,
 def run_member(ctx: EnsembleContext, spec: EnsembleSpec, index: int) -> dict:
     """Fly member ``index`` and keep what the summary needs."""
     x = draw(spec, index, len(ctx.system.stack.components))
-    system, env, sun = perturbed(ctx, x)
-    result = simulate(system, env, ctx.options, sun)
+    try:
+        system, env, sun = perturbed(ctx, x)
+        result = simulate(system, env, ctx.options, sun)
+    except (SimulationError, ValueError) as exc:  # one member the integrator cannot fly does not sink the ensemble
+        return {"member": index, "metrics": {k: None for k in METRIC_KEYS}, "verdict": "NO-GO",
+                "failed": ["simulation_failed"], "float_point": None, "landing_points": {}, "error": str(exc)}
     metrics = compute_metrics(result, system)
     verdict = evaluate(metrics, ctx.plan, result.lifted_off, result, ctx.measured_top_m)
     float_point = None
@@ -184,6 +188,7 @@ def run_member(ctx: EnsembleContext, spec: EnsembleSpec, index: int) -> dict:
         "failed": verdict["failed"],
         "float_point": float_point,
         "landing_points": landings,
+        "error": None,
     }
 
 

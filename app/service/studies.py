@@ -21,6 +21,7 @@ from app import scenarios
 from app.errors import PlanError
 from app.physics import equilibrium as eq
 from app.physics.atmosphere import Environment
+from app.physics.simulate import SimulationError
 from app.physics.system import FlightSystem
 from app.schemas.plan import LaunchPlan
 from app.schemas.study import StudyParameter, StudySpec
@@ -122,7 +123,7 @@ def run_point(ctx: StudyContext, spec: StudySpec, index: int, values: tuple[floa
     try:
         plan = point_plan(ctx, spec, values)
         got = _equilibrium(plan, ctx) if spec.mode == "equilibrium" else _flight(plan, ctx)
-    except PlanError as exc:
+    except (PlanError, SimulationError) as exc:  # this point cannot fly; the others still can
         out["error"] = str(exc)
         return out
     out["metrics"] = {m: got.get(m) for m in spec.metrics}

@@ -136,3 +136,20 @@ def test_perturbed_films_keep_kirchhoff_and_sum_to_one():
         assert f.solar_absorptivity + f.solar_transmissivity + f.solar_reflectivity == pytest.approx(1.0)
         assert f.ir_absorptivity + f.ir_transmissivity + f.ir_reflectivity == pytest.approx(1.0)
         assert f.emissivity / f.ir_absorptivity == pytest.approx(LATEX.emissivity / LATEX.ir_absorptivity)
+
+
+def test_a_member_the_integrator_cannot_fly_is_a_failed_member_not_a_failed_ensemble(monkeypatch):
+    from app.physics.simulate import SimulationError
+
+    real = E.simulate
+
+    def flaky(system, env, options, sun):
+        if system.launch_time_unix_s > TOTEX.launch_time_utc.timestamp():  # members launching late "fail"
+            raise SimulationError("integration failed at t = 12.0 s")
+        return real(system, env, options, sun)
+
+    monkeypatch.setattr(E, "simulate", flaky)
+    s = E.run_ensemble(TOTEX, EnsembleSpec(members=8, seed=1), thermal=False)
+    late = s["criteria_failure_share"]["simulation_failed"]
+    assert 0 < late < 1 and s["p_go"] == pytest.approx(1 - late)
+    assert s["metrics"]["burst_altitude_m"]["count"] == round(8 * (1 - late))
