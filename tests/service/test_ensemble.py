@@ -144,7 +144,7 @@ def test_a_member_the_integrator_cannot_fly_is_a_failed_member_not_a_failed_ense
     real = E.simulate
 
     def flaky(system, env, options, sun):
-        if system.launch_time_unix_s > TOTEX.launch_time_utc.timestamp():  # members launching late "fail"
+        if system.launch_time_unix_s > TOTEX.launch_time_utc.timestamp() + 450:  # members launching late "fail"
             raise SimulationError("integration failed at t = 12.0 s")
         return real(system, env, options, sun)
 
