@@ -9,7 +9,7 @@ import json
 from datetime import datetime, timedelta, timezone
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request, Response
+from fastapi import APIRouter, Depends, FastAPI, Header, Path, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import BaseModel, Field, ValidationError
@@ -19,9 +19,11 @@ from sqlalchemy.orm import Session
 from app import scenarios
 from app.errors import PlanError, ScenarioNotFound, StratoplanError
 from app.export.kml import kml_text
+from app.physics.equilibrium import EquilibriumError
 from app.export.plot import plot_png
 from app.export.tables import csv_text, geojson, unpack_tables
 from app.schemas.ensemble import EnsembleSpec
+from app.schemas.ids import MAX_ROW_ID, RowId
 from app.schemas.plan import LaunchPlan
 from app.schemas.study import StudyParameter, StudySpec
 from app.schemas.inflation import InflationRequest
@@ -35,6 +37,7 @@ from app.store.migrate import require_current
 from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow, WorkerRow
 
 PROBLEM = "application/problem+json"
+PathId = Annotated[int, Path(ge=1, le=MAX_ROW_ID, description="The resource's id")]
 SIMULATION_KINDS = ("flight", "ensemble")
 
 
@@ -113,9 +116,9 @@ class SimulationCreate(BaseModel):
     sounding; optionally a Monte Carlo ensemble around the plan."""
 
     plan: LaunchPlan | None = Field(None, description="An inline launch plan")
-    plan_id: int | None = Field(None, description="A stored plan's id", examples=[1])
+    plan_id: RowId | None = Field(None, description="A stored plan's id", examples=[1])
     scenario: str | None = Field(None, description="A bundled scenario's name", examples=["paper-exp1-dual"])
-    sounding_id: int | None = Field(None, description="A stored sounding to fly through; none: the plan's atmosphere",
+    sounding_id: RowId | None = Field(None, description="A stored sounding to fly through; none: the plan's atmosphere",
                                     examples=[1])
     thermal: bool | None = Field(None, description="Thermal model on/off; default: the plan's option", examples=[True])
     ensemble: EnsembleSpec | None = Field(None, description="Run a Monte Carlo ensemble of the plan (its members "
@@ -134,9 +137,9 @@ class StudyCreate(StudySpecFields):
     preset: str | None = Field(None, description="A named preset (GET /v1/studies/presets); its plan, parameters "
                                "and metrics unless given here", examples=["paper-fig21-22-tow-ratio"])
     plan: LaunchPlan | None = Field(None, description="An inline base plan")
-    plan_id: int | None = Field(None, description="A stored plan's id", examples=[1])
+    plan_id: RowId | None = Field(None, description="A stored plan's id", examples=[1])
     scenario: str | None = Field(None, description="A bundled scenario's name", examples=["paper-exp1-dual"])
-    sounding_id: int | None = Field(None, description="A stored sounding to fly through", examples=[1])
+    sounding_id: RowId | None = Field(None, description="A stored sounding to fly through", examples=[1])
     thermal: bool | None = Field(None, description="Thermal model on/off; default: the preset's or the plan's",
                                  examples=[False])
 
@@ -268,6 +271,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def no_scenario(_request, exc):
         return problem(404, "Not Found", str(exc))
 
+    @app.exception_handler(EquilibriumError)
+    async def no_equilibrium(_request, exc):
+        return problem(422, "Unprocessable", f"no equilibrium: {exc}")
+
     @app.exception_handler(StratoplanError)
     async def domain_error(_request, exc):
         return problem(422, "Unprocessable", str(exc))
@@ -296,7 +303,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"items": [{"id": r.id, **r.summary} for r in rows]}
 
     @v1.get("/soundings/{sounding_id}", summary="A sounding: summary and levels (SI)")
-    def get_sounding(sounding_id: int, session: DB):
+    def get_sounding(sounding_id: PathId, session: DB):
         row = svc.get(session, SoundingRow, sounding_id)
         return {"id": row.id, **svc.load_sounding(row).summary(levels=True), "warnings": row.summary.get("warnings", [])}
 
@@ -311,7 +318,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"items": [{"id": r.id, "name": r.name} for r in rows]}
 
     @v1.get("/plans/{plan_id}", summary="A stored plan")
-    def get_plan(plan_id: int, session: DB):
+    def get_plan(plan_id: PathId, session: DB):
         row = svc.get(session, PlanRow, plan_id)
         return {"id": row.id, "name": row.name, "plan": row.body}
 
@@ -357,12 +364,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"items": [_simulation_json(r, None, live_progress(session, r)) for r in rows]}
 
     @v1.get("/simulations/{sim_id}", summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)")
-    def get_simulation(sim_id: int, session: DB):
+    def get_simulation(sim_id: PathId, session: DB):
         row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         return _simulation_json(row, session.get(ResultRow, sim_id), live_progress(session, row))
 
     @v1.delete("/simulations/{sim_id}", summary="Cancel queued or running work (an ensemble with its chunks)")
-    def delete_simulation(sim_id: int, session: DB):
+    def delete_simulation(sim_id: PathId, session: DB):
         row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         if not queue.cancel(session, sim_id):
             return problem(409, "Conflict", f"simulation {sim_id} is {row.status}; only queued or running work can be cancelled")
@@ -370,7 +377,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return _simulation_json(row, None)
 
     @v1.get("/simulations/{sim_id}/trajectory", summary="The predicted trajectory as JSON, CSV, GeoJSON or KML")
-    def get_trajectory(sim_id: int, session: DB, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")):
+    def get_trajectory(sim_id: PathId, session: DB, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")):
         row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         result = session.get(ResultRow, sim_id)
         if result is None:
@@ -386,7 +393,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return svc._clean({b: {c: a.tolist() for c, a in cols.items()} for b, cols in tables.items()})
 
     @v1.get("/simulations/{sim_id}/plot.png", summary="Altitude, climb rate and distance against time")
-    def get_plot(sim_id: int, session: DB):
+    def get_plot(sim_id: PathId, session: DB):
         row = job(session, sim_id, SIMULATION_KINDS, "simulation")
         result = session.get(ResultRow, sim_id)
         if result is None:
@@ -424,12 +431,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"items": [_study_json(r, None, live_progress(session, r)) for r in rows]}
 
     @v1.get("/studies/{study_id}", summary="A study: state, progress and, when done, its table")
-    def get_study(study_id: int, session: DB):
+    def get_study(study_id: PathId, session: DB):
         row = job(session, study_id, ("study",), "study")
         return _study_json(row, session.get(ResultRow, study_id), live_progress(session, row))
 
     @v1.delete("/studies/{study_id}", summary="Cancel a queued or running study")
-    def delete_study(study_id: int, session: DB):
+    def delete_study(study_id: PathId, session: DB):
         row = job(session, study_id, ("study",), "study")
         if not queue.cancel(session, study_id):
             return problem(409, "Conflict", f"study {study_id} is {row.status}; only queued or running work can be cancelled")
@@ -444,14 +451,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return row, result.summary
 
     @v1.get("/studies/{study_id}/table", summary="The study's table as JSON or CSV (one row per point)")
-    def get_study_table(study_id: int, session: DB, format: str = Query("json", pattern="^(json|csv)$")):
+    def get_study_table(study_id: PathId, session: DB, format: str = Query("json", pattern="^(json|csv)$")):
         _row, tab = study_table(session, study_id)
         if format == "csv":
             return PlainTextResponse(studies.csv_text(tab), media_type="text/csv")
         return tab
 
     @v1.get("/studies/{study_id}/plot.png", summary="Each metric against the first parameter")
-    def get_study_plot(study_id: int, session: DB):
+    def get_study_plot(study_id: PathId, session: DB):
         row, tab = study_table(session, study_id)
         title = (row.spec or {}).get("preset") or row.plan.get("name", "")
         return Response(studies.plot_png(tab, title), media_type="image/png")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from app.schemas.ids import RowId
 from app.schemas.plan import LaunchPlan
 
 FLOAT_TARGETS = ("float_altitude_m",)
@@ -95,7 +96,7 @@ class InflationRequest(_Strict):
     """An inflation request: a plan (inline, a stored plan's id, or a bundled scenario's name) and the targets."""
 
     plan: LaunchPlan | None = Field(None, description="An inline launch plan")
-    plan_id: int | None = Field(None, description="A stored plan's id", examples=[1])
+    plan_id: RowId | None = Field(None, description="A stored plan's id", examples=[1])
     scenario: str | None = Field(None, description="A bundled scenario's name", examples=["paper-exp1-dual"])
     targets: InflationTargets
 

@@ -42,6 +42,7 @@ from app.service.plans import build_environment, build_stack, build_system, run_
 TIME_TO_BURST_LEVELS = 200
 SLOW_ASCENT_M_S = 2.0  # below this a sounding climbs slowly and cold; crews aim for 4-6 m/s
 SLOWEST_TOW_LAUNCH_M_S = 0.3  # slowest whole-stack launch a time-to-float search tries
+SLOW_END_LAUNCH_M_S = (SLOWEST_TOW_LAUNCH_M_S, 0.6, 1.0, 1.5, 2.0, 3.0)  # tried in turn until one floats
 FASTEST_TOW_LAUNCH_M_S = 10.0  # fastest, when the release altitude does not bound it
 RATE_SCAN_STEP_M_S = 0.02  # scan for the lowest force balance from rest
 TRAP_FRACTION = 0.02  # a launch with less than this share of its free lift left to accelerate is held (drag crisis)
@@ -91,7 +92,9 @@ def plan_inflation(plan: S.LaunchPlan, targets: InflationTargets) -> dict:
     ------
     PlanError
         Naming the target (or ``balloon``) when the plan has no balloon the
-        target can set, or the target cannot be reached.
+        target can set, or a target no fill reaches. A float altitude the
+        plan's envelope cannot reach is answered, with a warning giving the
+        design volume the target needs (the float is set by the envelope).
     """
     ground = plan.launch_site.elevation_m
     env = build_environment(plan)
@@ -162,6 +165,12 @@ def plan_inflation(plan: S.LaunchPlan, targets: InflationTargets) -> dict:
         warnings.insert(0,
             f"{balance.name}: a design volume of {balance.max_volume_m3:.1f} m3 floats at {predicted:.0f} m; "
             f"floating at {targets.float_altitude_m:.0f} m needs {out['required_max_volume_m3']:.1f} m3"
+        )
+    if plan.options.thermal and report["predicted_burst_altitude_m"] is not None:
+        warnings.append(
+            "the predictions are isothermal (calm air, gas at air temperature); the plan flies with the thermal "
+            "model, in which a sunlit latex balloon runs warm and bursts lower: fly the filled plan to check "
+            + ("that the tow is released before it bursts" if system.stack.release_index is not None else "its burst")
         )
     report["target"] = given
     report["warnings"] = warnings
@@ -262,11 +271,20 @@ def _gas_for_float(system, balloon, env: Environment, float_altitude_m: float, g
     """
     station = station_stack(system)
     try:
-        vmax_needed = eq.max_volume_for_float(station, balloon.name, env, float_altitude_m, ground)
+        # Sized full (the envelope arrives full whatever the plan's own fill):
+        # a plan filled too lightly to lift off must not make the target look unreachable.
+        full = station.with_gas_mass(balloon.name, 1e5)
+        vmax_needed = eq.max_volume_for_float(full, balloon.name, env, float_altitude_m, ground)
         sized = station.replaced(balloon.name, max_volume_m3=vmax_needed)
         gas_at_float = _gas_held_at(sized, balloon.name, env, float_altitude_m)
     except eq.EquilibriumError as exc:
         raise PlanError("float_altitude_m", str(exc)) from exc
+    if abs(vmax_needed - balloon.max_volume_m3) > 1e-3 * balloon.max_volume_m3:
+        # The plan's envelope floats elsewhere (the report warns, with the
+        # volume the target needs): filling it for the other envelope would
+        # only be vented. It keeps at least what it holds at its own float.
+        own = eq.float_altitude(full, env, ground).float_altitude_m
+        return max(balloon.gas_mass_kg, _gas_held_at(station, balloon.name, env, own)), vmax_needed, gas_at_float
     return max(balloon.gas_mass_kg, gas_at_float), vmax_needed, gas_at_float
 
 
@@ -432,6 +450,9 @@ def _gas_for_burst(stack: Stack, balloon: str, env: Environment, burst_altitude_
         return body.diameter_m(i, burst_altitude_m, m) - c.burst_diameter_m
 
     lo, hi = 1e-6, 1e-3
+    if f(lo) >= 0.0:
+        raise eq.EquilibriumError(f"{balloon}: its burst diameter ({c.burst_diameter_m:g} m) is reached at "
+                                  f"{burst_altitude_m:.0f} m with almost no gas: no fill lifts it there")
     while f(hi) < 0.0:
         lo, hi = hi, 2.0 * hi
         if hi > 1e6:
@@ -491,7 +512,8 @@ def _gas_for_time_to_float(plan, fixed, stack, tow, env, target_s):
 
     The time to float falls as the tow gas rises, until the tow bursts before
     it is released; past that the dual-balloon climb is lost. The search
-    brackets the target between a slow launch (``SLOWEST_TOW_LAUNCH_M_S``)
+    brackets the target between a slow launch (the first of
+    ``SLOW_END_LAUNCH_M_S`` whose flight floats)
     and the fastest tow that is still released before it bursts (first guess:
     the isothermal burst at the release altitude; halved toward the slow end
     while the flight bursts first), then runs Brent's method on the flights'
@@ -512,17 +534,26 @@ def _gas_for_time_to_float(plan, fixed, stack, tow, env, target_s):
             flights[m] = (ok, ttf)
         return flights[m]
 
-    try:
-        lo = eq.gas_for_stack_ascent_rate(stack, tow.name, env, SLOWEST_TOW_LAUNCH_M_S, ground)
-    except eq.EquilibriumError:
-        lo = 1e-6  # the station alone climbs faster than that: an empty tow is the slowest launch
     hi = _fastest_tow(plan, stack, tow, env, ground)
-    ok_lo, t_lo = fly(lo)
+    # The slow end: the slowest of these launch rates whose flight floats (a
+    # very slow climb may stall, or run out of flight time, before it floats).
+    ok_lo, t_lo, rate = False, None, SLOW_END_LAUNCH_M_S[0]
+    for rate in SLOW_END_LAUNCH_M_S:
+        try:
+            lo = eq.gas_for_stack_ascent_rate(stack, tow.name, env, rate, ground)
+        except eq.EquilibriumError:
+            lo = 1e-6  # the station alone climbs faster than that: an empty tow is the slowest launch
+        if lo >= hi:
+            break
+        ok_lo, t_lo = fly(lo)
+        if ok_lo:
+            break
     if not ok_lo:
-        raise PlanError(key, f"the slowest launch tried ({SLOWEST_TOW_LAUNCH_M_S} m/s) does not reach float before its tow bursts or the flight ends")
+        raise PlanError(key, f"no launch between {SLOW_END_LAUNCH_M_S[0]} and {rate} m/s reaches float with its tow "
+                             "released first")
     if t_lo < target_s:
-        raise PlanError(key, f"{target_s:.0f} s is longer than the slowest launch tried takes to float "
-                             f"({t_lo:.0f} s at {SLOWEST_TOW_LAUNCH_M_S} m/s, {model} flights)")
+        raise PlanError(key, f"{target_s:.0f} s is longer than the slowest floating launch takes to float "
+                             f"({t_lo:.0f} s at {rate} m/s, {model} flights)")
     ok, t_hi = fly(hi)
     bad = None
     for _ in range(12):
@@ -564,7 +595,10 @@ def _fastest_tow(plan, stack, tow, env, ground):
     """Tow gas [kg] at which, in the isothermal model, the tow bursts just as
     the stack reaches the release altitude (altitude and float triggers), or
     the gas of a ``FASTEST_TOW_LAUNCH_M_S`` launch (time trigger)."""
-    rate_limited = eq.gas_for_stack_ascent_rate(stack, tow.name, env, FASTEST_TOW_LAUNCH_M_S, ground)
+    try:
+        rate_limited = eq.gas_for_stack_ascent_rate(stack, tow.name, env, FASTEST_TOW_LAUNCH_M_S, ground)
+    except eq.EquilibriumError as exc:
+        raise PlanError("time_to_float_s", str(exc)) from exc
     r = plan.release
     if r is None or r.trigger == "time" or not isinstance(tow, LatexBalloon):
         return rate_limited
@@ -627,6 +661,9 @@ def _predict(system, env: Environment, ground: float, warnings: list[str]) -> di
                 _warn_leak(stack, lifts, lost, time_to_burst, warnings)
     elif ri is not None:
         burst_m = _tow_burst(system, env, warnings)
+    if burst_m is not None and burst_m <= ground + 1.0:
+        raise PlanError("targets", "the planned fill is past the latex balloon's burst diameter at the launch site "
+                                   "(it would burst on the pad): ask for a slower ascent or less lift")
     return {
         "balloons": [
             {

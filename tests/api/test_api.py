@@ -148,3 +148,20 @@ def test_inflation_endpoint_reports_fills_and_the_filled_plan(env):
     assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json")
     r = client.post("/v1/inflation", json={"scenario": "weather-balloon-totex-1200", "targets": {}})
     assert r.status_code == 422
+
+
+def test_ids_beyond_64_bits_and_unreachable_equilibria_are_4xx(env):
+    client, _ = env
+    huge = 10**30
+    for path in (f"/v1/simulations/{huge}", f"/v1/soundings/{huge}", f"/v1/plans/{huge}", f"/v1/studies/{huge}",
+                 "/v1/simulations/0"):
+        r = client.get(path)
+        assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json"), path
+    assert client.post("/v1/simulations", json={"plan_id": huge}).status_code == 422
+    assert client.post("/v1/inflation", json={"plan_id": huge, "targets": {"ascent_rate_m_s": 5}}).status_code == 422
+    plan = client.get("/v1/scenarios/weather-balloon-totex-1200").json()
+    plan["stack"][0]["burst_diameter_m"] = 1.0
+    r = client.post("/v1/inflation", json={"plan": plan, "targets": {"burst_altitude_m": 84000}})
+    assert r.status_code == 422, r.text
+    r = client.post("/v1/inflation", json={"scenario": "weather-balloon-totex-1200", "targets": {"ascent_rate_m_s": 20}})
+    assert r.status_code == 422 and "burst" in r.json()["detail"], r.text

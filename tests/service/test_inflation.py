@@ -374,3 +374,32 @@ def _timed(fn):
     t0 = time.perf_counter()
     fn()
     return time.perf_counter() - t0
+
+
+def test_float_sizing_does_not_depend_on_the_plans_own_fill():
+    # Review finding: exp2 filled too lightly to lift off (0.34 kg) was told
+    # no design volume floats it at 26 700 m; the full envelope decides that.
+    d = _dict("paper-exp2-single")
+    b = next(c for c in d["stack"] if c["type"] == "zero_pressure")
+    for rule in FILL_RULES:
+        b[rule] = None
+    b["gas_mass_kg"] = 0.34
+    out = plan_inflation(scenarios.parse_plan(json.dumps(d)), InflationTargets(float_altitude_m=26_700.0))
+    assert out["predicted_float_altitude_m"] == pytest.approx(26_700.0, abs=10.0)
+    assert out["balloons"][0]["gas_mass_kg"] > 0.34
+
+
+def test_an_unreachable_float_keeps_the_envelopes_own_fill_and_says_so():
+    base = plan_inflation(_plan("paper-exp2-single"), InflationTargets(float_altitude_m=26_700.0))
+    out = plan_inflation(_plan("paper-exp2-single"), InflationTargets(float_altitude_m=60_000.0))
+    assert out["warnings"] and "needs" in out["warnings"][0]
+    assert out["balloons"][0]["gas_mass_kg"] == pytest.approx(base["balloons"][0]["gas_mass_kg"], rel=1e-6)
+
+
+def test_time_to_float_finds_a_slow_end_that_floats():
+    # Review finding: isothermal exp1 at 0.3 m/s never floats within the flight;
+    # the search steps its slow end up instead of refusing every target.
+    d = _dict("paper-exp1-dual")
+    d["options"]["thermal"] = False
+    out = plan_inflation(scenarios.parse_plan(json.dumps(d)), InflationTargets(time_to_float_s=8000.0))
+    assert out["predicted_time_to_float_s"] == pytest.approx(8000.0, rel=0.02)
