@@ -354,14 +354,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         """A running batch's progress is its chunks' mean."""
         return queue.chunk_progress(session, row.id) if row.kind in ("ensemble", "study") and row.status == "running" else None
 
+    def newest(session: Session, kinds: tuple[str, ...], status: str | None, limit: int, offset: int) -> list[SimulationRow]:
+        q = select(SimulationRow).where(SimulationRow.kind.in_(kinds)).order_by(SimulationRow.id.desc())
+        if status:
+            q = q.where(SimulationRow.status == status)
+        return session.execute(q.limit(limit).offset(offset)).scalars().all()
+
+    def cancel(session: Session, row: SimulationRow, noun: str) -> SimulationRow:
+        if not queue.cancel(session, row.id):
+            raise Conflict(f"{noun} {row.id} is {row.status}; only queued or running work can be cancelled")
+        session.refresh(row)
+        return row
+
     @v1.get("/simulations", summary="Predictions and ensembles, newest first")
     def list_simulations(session: DB, status: str | None = Query(None, description="Filter by job state"),
                          limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
-        q = select(SimulationRow).where(SimulationRow.kind.in_(SIMULATION_KINDS)).order_by(SimulationRow.id.desc())
-        if status:
-            q = q.where(SimulationRow.status == status)
-        rows = session.execute(q.limit(limit).offset(offset)).scalars().all()
-        return {"items": [_simulation_json(r, None, live_progress(session, r)) for r in rows]}
+        return {"items": [_simulation_json(r, None, live_progress(session, r))
+                          for r in newest(session, SIMULATION_KINDS, status, limit, offset)]}
 
     @v1.get("/simulations/{sim_id}", summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)")
     def get_simulation(sim_id: PathId, session: DB):
@@ -370,11 +379,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @v1.delete("/simulations/{sim_id}", summary="Cancel queued or running work (an ensemble with its chunks)")
     def delete_simulation(sim_id: PathId, session: DB):
-        row = job(session, sim_id, SIMULATION_KINDS, "simulation")
-        if not queue.cancel(session, sim_id):
-            return problem(409, "Conflict", f"simulation {sim_id} is {row.status}; only queued or running work can be cancelled")
-        session.refresh(row)
-        return _simulation_json(row, None)
+        return _simulation_json(cancel(session, job(session, sim_id, SIMULATION_KINDS, "simulation"), "simulation"), None)
 
     @v1.get("/simulations/{sim_id}/trajectory", summary="The predicted trajectory as JSON, CSV, GeoJSON or KML")
     def get_trajectory(sim_id: PathId, session: DB, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")):
@@ -424,11 +429,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @v1.get("/studies", summary="Parameter studies, newest first")
     def list_studies(session: DB, status: str | None = Query(None, description="Filter by job state"),
                      limit: int = Query(50, ge=1, le=500), offset: int = Query(0, ge=0)):
-        q = select(SimulationRow).where(SimulationRow.kind == "study").order_by(SimulationRow.id.desc())
-        if status:
-            q = q.where(SimulationRow.status == status)
-        rows = session.execute(q.limit(limit).offset(offset)).scalars().all()
-        return {"items": [_study_json(r, None, live_progress(session, r)) for r in rows]}
+        return {"items": [_study_json(r, None, live_progress(session, r))
+                          for r in newest(session, ("study",), status, limit, offset)]}
 
     @v1.get("/studies/{study_id}", summary="A study: state, progress and, when done, its table")
     def get_study(study_id: PathId, session: DB):
@@ -437,11 +439,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @v1.delete("/studies/{study_id}", summary="Cancel a queued or running study")
     def delete_study(study_id: PathId, session: DB):
-        row = job(session, study_id, ("study",), "study")
-        if not queue.cancel(session, study_id):
-            return problem(409, "Conflict", f"study {study_id} is {row.status}; only queued or running work can be cancelled")
-        session.refresh(row)
-        return _study_json(row, None)
+        return _study_json(cancel(session, job(session, study_id, ("study",), "study"), "study"), None)
 
     def study_table(session: Session, study_id: int) -> tuple[SimulationRow, dict]:
         row = job(session, study_id, ("study",), "study")
