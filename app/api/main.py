@@ -373,9 +373,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                           for r in newest(session, SIMULATION_KINDS, status, limit, offset)]}
 
     @v1.get("/simulations/{sim_id}", summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)")
-    def get_simulation(sim_id: PathId, session: DB):
+    def get_simulation(sim_id: PathId, session: DB,
+                       points: bool = Query(True, description="Include an ensemble's member points (GeoJSON); "
+                                            "false keeps a poll small")):
         row = job(session, sim_id, SIMULATION_KINDS, "simulation")
-        return _simulation_json(row, session.get(ResultRow, sim_id), live_progress(session, row))
+        out = _simulation_json(row, session.get(ResultRow, sim_id), live_progress(session, row))
+        if not points and isinstance(out.get("ensemble"), dict) and "points" in out["ensemble"]:
+            out["ensemble"] = {k: v for k, v in out["ensemble"].items() if k != "points"}
+        return out
 
     @v1.delete("/simulations/{sim_id}", summary="Cancel queued or running work (an ensemble with its chunks)")
     def delete_simulation(sim_id: PathId, session: DB):

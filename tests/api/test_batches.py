@@ -50,6 +50,8 @@ def test_ensemble_runs_as_chunks_and_reports_its_distribution(env):
     kinds = {(f["properties"]["point"], f["properties"]["sigma"]) for f in ens["dispersion"]["features"]}
     assert kinds == {("landing:payload", 1), ("landing:payload", 2)}
     assert len([f for f in ens["points"]["features"] if f["properties"]["point"] == "landing:payload"]) == 12
+    small = client.get(f"{r.headers['location']}?points=false").json()["ensemble"]
+    assert "points" not in small and small["dispersion"] == ens["dispersion"]
     # The nominal flight is there too: its metrics, verdict and trajectory.
     assert done["verdict"]["verdict"] == "GO" and done["metrics"]["burst_altitude_m"] > 30_000
     assert client.get(f"/v1/simulations/{sim['id']}/trajectory?format=geojson").status_code == 200
