@@ -41,6 +41,19 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _run(factory, spec: EnsembleSpec) -> str:
+    """Submit an ensemble of SCENARIO and wait for its final state."""
+    with factory() as s:
+        row, _ = svc.submit(s, scenario=SCENARIO, thermal=True, ensemble=spec)
+        sim_id = row.id
+    while True:
+        with factory() as s:
+            status = s.get(SimulationRow, sim_id).status
+        if status not in ("queued", "running"):
+            return status
+        time.sleep(0.05)
+
+
 def main():
     plan = scenarios.load_plan(SCENARIO)
     spec = EnsembleSpec(members=40, seed=7)
@@ -57,20 +70,15 @@ def main():
     env = dict(os.environ, STRATOPLAN_DATABASE_URL=url, PYTHONPATH=str(ROOT))
     workers = [subprocess.Popen([sys.executable, "-m", "app.worker", "--poll-s", "0.02"], cwd=ROOT, env=env,
                                 stdout=subprocess.DEVNULL) for _ in range(WORKERS)]
+    time.sleep(2.0)  # both workers up and polling
     factory = make_sessionmaker(make_engine(url))
     try:
-        time.sleep(3.0)  # the workers import and load numba's cache before the clock starts
+        # Warm, like the other figures: a small ensemble first, so each worker
+        # has loaded numba's cache and its sun table before the clock starts.
+        _run(factory, EnsembleSpec(members=20, seed=0))
         cpu0 = sum(_cpu_s(w.pid) for w in workers)
         t0 = time.perf_counter()
-        with factory() as s:
-            row, _ = svc.submit(s, scenario=SCENARIO, thermal=True, ensemble=EnsembleSpec(members=MEMBERS, seed=1))
-            sim_id = row.id
-        while True:
-            with factory() as s:
-                status = s.get(SimulationRow, sim_id).status
-            if status not in ("queued", "running"):
-                break
-            time.sleep(0.05)
+        status = _run(factory, EnsembleSpec(members=MEMBERS, seed=1))
         wall = time.perf_counter() - t0
         cpu = sum(_cpu_s(w.pid) for w in workers) - cpu0
         assert status == "succeeded", status
