@@ -234,7 +234,28 @@ def run_plan(plan: S.LaunchPlan, thermal: bool | None = None, environment: Envir
     system = build_system(plan, env)
     options = build_options(plan, thermal)
     result = simulate(system, env, options)
-    return Prediction(plan, system, result, compute_metrics(result, system))
+    metrics = compute_metrics(result, system)
+    metrics["_warnings"].extend(_ascent_rate_warnings(plan, metrics))
+    return Prediction(plan, system, result, metrics)
+
+
+def _ascent_rate_warnings(plan: S.LaunchPlan, metrics: dict) -> list[str]:
+    """A fill rule asked for a whole-stack ascent rate the flight misses by
+    more than 10 % at one minute: with the li2025 drag law a stack can be
+    trapped below the drag crisis (Cd 0.5 + 24/Re falling to 0.3 near
+    Re 4.5e5), so the force balance at the asked rate is not the rate it
+    reaches from rest; the inflation planner fills past it."""
+    flown = metrics.get("initial_ascent_rate_m_s")
+    balloons = [c for c in plan.stack if c.type in ("latex", "zero_pressure")]
+    out = []
+    for c in balloons:
+        asked = c.ascent_rate_m_s if c.gas_mass_kg is None else None
+        whole_stack = c.ascent_rate_scope == "stack" or len(balloons) == 1
+        if asked and whole_stack and flown is not None and abs(flown - asked) > 0.1 * asked:
+            out.append(f"{c.name}: filled for a {asked:g} m/s ascent, the flight climbs at {flown:.2f} m/s after one minute "
+                       "(a drag crisis or the thermal model); 'inflate --tow-ascent-rate-m-s' or '--ascent-rate-m-s' "
+                       "fills for the rate reached from rest")
+    return out
 
 
 def station_stack(system: FlightSystem) -> Stack:
