@@ -9,8 +9,10 @@ import argparse
 import json
 import sys
 
+from pydantic import ValidationError
+
 from app import scenarios
-from app.errors import PlanError, StratoplanError
+from app.errors import PlanError, StratoplanError, plan_error_from
 from app.export.tables import json_safe
 from app.schemas.ensemble import EnsembleSpec
 from app.schemas.study import StudyParameter, StudySpec
@@ -49,8 +51,8 @@ def _parse_param(text: str) -> StudyParameter:
         raise PlanError("--param", f"{text!r}: the values must be numbers separated by commas") from None
     try:
         return StudyParameter(path=path, values=nums, relative_to=relative or None)
-    except ValueError as exc:
-        raise PlanError("--param", f"{text!r}: {exc.errors()[0]['msg'] if hasattr(exc, 'errors') else exc}") from None
+    except ValidationError as exc:
+        raise PlanError("--param", f"{text!r}: {plan_error_from(exc).message}") from None
 
 
 def cmd_study(args) -> int:
@@ -64,9 +66,8 @@ def cmd_study(args) -> int:
         plan = scenarios.load_plan(args.scenario)
         try:
             spec = StudySpec(parameters=[_parse_param(p) for p in args.param], metrics=args.metric, mode=args.mode)
-        except ValueError as exc:
-            msg = exc.errors()[0]["msg"] if hasattr(exc, "errors") else str(exc)
-            raise PlanError("--metric", msg.removeprefix("Value error, ")) from None
+        except ValidationError as exc:
+            raise PlanError("--metric", plan_error_from(exc).message) from None
         thermal = None
     if args.no_thermal:
         thermal = False
@@ -104,9 +105,9 @@ def ensemble_spec(args) -> EnsembleSpec:
             raise PlanError("--spread", f"{item!r}: {value!r} is not a number") from None
     try:
         return EnsembleSpec(**fields)
-    except ValueError as exc:
-        err = exc.errors()[0]
-        raise PlanError(f"--{'.'.join(str(x) for x in err['loc'])}", err["msg"]) from None
+    except ValidationError as exc:
+        err = plan_error_from(exc)
+        raise PlanError(f"--{err.field}", err.message) from None
 
 
 def run_ensemble(args, plan, environment, thermal) -> int:

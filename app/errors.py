@@ -17,5 +17,22 @@ class PlanError(StratoplanError):
         super().__init__(f"{field}: {message}" if field else message)
 
 
+def plan_error_from(exc, default_field: str = "plan", count_more: bool = False) -> PlanError:
+    """The :class:`PlanError` of a pydantic ``ValidationError``: its first
+    error's location names the field, its message loses pydantic's "Value
+    error, " prefix; a model-level message ``"field: text"`` names its own
+    field, any other gets ``default_field``."""
+    errors = exc.errors()
+    err = errors[0]
+    msg = err["msg"].removeprefix("Value error, ")
+    field = ".".join(str(p) for p in err["loc"])
+    if not field:
+        head, sep, rest = msg.partition(": ")
+        field, msg = (head, rest) if sep and " " not in head else (default_field, msg)
+    if count_more and len(errors) > 1:
+        msg += f" (and {len(errors) - 1} more)"
+    return PlanError(field, msg)
+
+
 class ScenarioNotFound(StratoplanError):
     """Neither a bundled scenario nor a readable plan file."""

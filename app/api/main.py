@@ -17,7 +17,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from app import scenarios
-from app.errors import PlanError, ScenarioNotFound, StratoplanError
+from app.errors import PlanError, ScenarioNotFound, StratoplanError, plan_error_from
 from app.export.kml import kml_text
 from app.physics.equilibrium import EquilibriumError
 from app.export.plot import plot_png
@@ -161,9 +161,7 @@ class StudyCreate(StudySpecFields):
                              metrics=self.metrics if self.metrics is not None else (base.metrics if base else []),
                              mode=self.mode or (base.mode if base else "flight"))
         except ValidationError as exc:
-            err = exc.errors()[0]
-            field = ".".join(str(x) for x in err["loc"]) or ("metrics" if "metric" in err["msg"] else "parameters")
-            raise PlanError(field, err["msg"].removeprefix("Value error, ")) from None
+            raise plan_error_from(exc, "parameters") from None
 
 
 # The raw body of POST /v1/soundings is read by hand (any text format), so its

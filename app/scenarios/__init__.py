@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from app.errors import PlanError, ScenarioNotFound
+from app.errors import PlanError, ScenarioNotFound, plan_error_from
 from app.schemas.plan import LaunchPlan
 
 
@@ -72,11 +72,7 @@ def parse_plan(text: str, source: str = "plan") -> LaunchPlan:
     try:
         return LaunchPlan.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"]) or "plan"
-        msg = err["msg"].removeprefix("Value error, ")
-        more = f" (and {len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-        raise PlanError(loc, msg + more) from exc
+        raise plan_error_from(exc, "plan", count_more=True) from exc
 
 
 def load_plan(name_or_path: str) -> LaunchPlan:

@@ -15,6 +15,9 @@ from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, field_validato
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 
+# A balloon is filled by exactly one of these rules.
+FILL_RULES = ("gas_mass_kg", "free_lift_kg", "neck_lift_kg", "ascent_rate_m_s")
+
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -83,7 +86,7 @@ class _Fill(_Strict):
 
     @model_validator(mode="after")
     def _one_fill(self):
-        given = [k for k in ("gas_mass_kg", "free_lift_kg", "neck_lift_kg", "ascent_rate_m_s") if getattr(self, k) is not None]
+        given = [k for k in FILL_RULES if getattr(self, k) is not None]
         if len(given) != 1:
             raise ValueError(
                 "give exactly one of gas_mass_kg, free_lift_kg, neck_lift_kg, ascent_rate_m_s"

@@ -62,10 +62,10 @@ class StudySpec(BaseModel):
         allowed = FLIGHT_METRICS if self.mode == "flight" else EQUILIBRIUM_METRICS
         unknown = [m for m in self.metrics if m not in allowed]
         if unknown:
-            raise ValueError(f"unknown {self.mode} metric {unknown[0]!r} (known: {', '.join(allowed)})")
+            raise ValueError(f"metrics: unknown {self.mode} metric {unknown[0]!r} (known: {', '.join(allowed)})")
         n = math.prod(len(p.values) for p in self.parameters)
         if n > 2000:
-            raise ValueError(f"the grid has {n} points; at most 2000")
+            raise ValueError(f"parameters: the grid has {n} points; at most 2000")
         return self
 
     @property

@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import ValidationError
 from scipy.optimize import brentq
 
-from app.errors import PlanError
+from app.errors import PlanError, plan_error_from
 from app.export.tables import json_safe
 from app.physics import equilibrium as eq
 from app.physics import kernel as K
@@ -59,13 +59,7 @@ def targets_from(**values) -> InflationTargets:
     try:
         return InflationTargets(**{k: v for k, v in values.items() if v is not None})
     except ValidationError as exc:
-        err = exc.errors()[0]
-        msg = err["msg"].removeprefix("Value error, ")
-        field = ".".join(str(p) for p in err["loc"])
-        if not field:
-            head, sep, rest = msg.partition(": ")
-            field, msg = (head, rest) if sep and " " not in head else ("targets", msg)
-        raise PlanError(field, msg) from exc
+        raise plan_error_from(exc, "targets") from exc
 
 
 def plan_inflation(plan: S.LaunchPlan, targets: InflationTargets) -> dict:
@@ -245,8 +239,7 @@ def _with_gas(plan: S.LaunchPlan, gas: dict[str, float]) -> S.LaunchPlan:
     if not gas:
         return plan
     stack = [
-        c.model_copy(update={"gas_mass_kg": float(gas[c.name]), "free_lift_kg": None, "neck_lift_kg": None,
-                             "ascent_rate_m_s": None, "ascent_rate_scope": "balloon"})
+        c.model_copy(update={**dict.fromkeys(S.FILL_RULES), "gas_mass_kg": float(gas[c.name]), "ascent_rate_scope": "balloon"})
         if c.name in gas else c
         for c in plan.stack
     ]

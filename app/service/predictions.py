@@ -149,8 +149,9 @@ def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan |
         body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
         get(session, SoundingRow, sounding_id)
-    plan_thermal = check_buildable(body)
-    St.context(LaunchPlan.model_validate_json(body), spec)  # every path exists (PlanError naming the parameter)
+    base = LaunchPlan.model_validate_json(body)
+    St.context(base, spec)  # builds the base system (PlanError naming the field) and checks every path
+    plan_thermal = base.options.thermal
     chunks = chunk_ranges(len(St.grid(spec)), target_chunks=16, min_size=1, max_size=10)
     values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key, "kind": "study",
               "thermal": plan_thermal if thermal is None else thermal,

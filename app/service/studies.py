@@ -23,12 +23,11 @@ from app.physics import equilibrium as eq
 from app.physics.atmosphere import Environment
 from app.physics.simulate import SimulationError
 from app.physics.system import FlightSystem
-from app.schemas.plan import LaunchPlan
+from app.schemas.plan import FILL_RULES, LaunchPlan
 from app.schemas.study import StudyParameter, StudySpec
 from app.service import plans as P
 from app.service.verdict import evaluate
 
-_FILL_RULES = ("gas_mass_kg", "free_lift_kg", "neck_lift_kg", "ascent_rate_m_s")
 
 
 @dataclass(frozen=True)
@@ -51,7 +50,7 @@ def context(plan: LaunchPlan, spec: StudySpec, environment: Environment | None =
                        env.measured_top_m if math.isfinite(env.measured_top_m) else None)
     for i, p in enumerate(spec.parameters):
         node, key = _locate(data, p.path, f"parameters.{i}.path")
-        if key not in _FILL_RULES:  # a fill rule may be unset (null) in the base plan; anything else must be a number
+        if key not in FILL_RULES:  # a fill rule may be unset (null) in the base plan; anything else must be a number
             base_value(ctx, p.path, f"parameters.{i}.path")
         if p.relative_to is not None:
             base_value(ctx, p.relative_to, f"parameters.{i}.relative_to")
@@ -104,8 +103,8 @@ def point_plan(ctx: StudyContext, spec: StudySpec, values: tuple[float, ...]) ->
     for i, (p, v) in enumerate(zip(spec.parameters, values)):
         x = v * base_value(ctx, p.relative_to) if p.relative_to is not None else v
         node, key = _locate(data, p.path, f"parameters.{i}.path")
-        if key in _FILL_RULES:  # a balloon has one fill rule: the swept one replaces the plan's
-            for rule in _FILL_RULES:
+        if key in FILL_RULES:  # a balloon has one fill rule: the swept one replaces the plan's
+            for rule in FILL_RULES:
                 if rule in node:
                     node[rule] = None
         node[key] = x
@@ -275,7 +274,7 @@ def _fig23() -> tuple[LaunchPlan, StudySpec, bool | None]:
     system = P.build_system(plan, P.build_environment(plan))
     data = json.loads(plan.model_dump_json())
     tow = next(c for c in data["stack"] if c["name"] == "tow_balloon")
-    tow.update({rule: None for rule in _FILL_RULES if rule in tow})
+    tow.update({rule: None for rule in FILL_RULES if rule in tow})
     tow["gas_mass_kg"] = system.stack.components[system.stack.index("tow_balloon")].gas_mass_kg
     return LaunchPlan.model_validate(data), spec, None
 
