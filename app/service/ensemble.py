@@ -82,10 +82,12 @@ def _sun_table(latitude_deg: float, longitude_deg: float, origin_unix_s: float, 
     return SunTable.for_flight(latitude_deg, longitude_deg, origin_unix_s, duration_s)
 
 
+@functools.lru_cache(maxsize=64)
 def weibull_shape_for_cv(cv: float) -> float:
     """Weibull shape k whose coefficient of variation is ``cv`` (> 0):
     cv^2 = Gamma(1 + 2/k) / Gamma(1 + 1/k)^2 - 1, written with log-gamma and
-    expm1 so it stays exact for the large k of a small spread (k ~ 1.28/cv)."""
+    expm1 so it stays exact for the large k of a small spread (k ~ 1.28/cv).
+    Cached: every member of an ensemble asks for the same shape."""
     def f(k):
         return math.sqrt(math.expm1(gammaln(1 + 2 / k) - 2 * gammaln(1 + 1 / k))) - cv
     return brentq(f, 0.2, 1e8, xtol=1e-9, rtol=1e-12)
