@@ -41,9 +41,10 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> list[float]:
+async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[list[float], float]:
     """``n_clients`` concurrent clients (asyncio tasks, each with its own
-    connection) posting ``n_jobs`` in all, back to back; latencies [ms]."""
+    connection) posting ``n_jobs`` in all, back to back; (latencies [ms],
+    the clients' CPU seconds from the start signal on)."""
     latencies = []
 
     async def client(c: httpx.AsyncClient):
@@ -62,18 +63,17 @@ async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> list[f
         await c.get("/health")
     if barrier is not None:
         barrier.wait()
+    cpu0 = time.process_time()
     try:
         await asyncio.gather(*(client(c) for c in clients))
+        return latencies, time.process_time() - cpu0
     finally:
         for c in clients:
             await c.aclose()
-    return latencies
 
 
 def _client_process(base, n_clients, n_jobs, barrier, out):
-    cpu0 = time.process_time()
-    lat = asyncio.run(_flood(base, n_clients, n_jobs, barrier))
-    out.put((lat, time.process_time() - cpu0))
+    out.put(asyncio.run(_flood(base, n_clients, n_jobs, barrier)))
 
 
 def flood(base: str) -> tuple[list[float], float]:

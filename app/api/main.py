@@ -5,6 +5,8 @@ Run with ``make run`` (API and a worker) or ``uvicorn app.api.main:app``.
 """
 
 
+import asyncio
+import contextlib
 import json
 from datetime import datetime, timedelta, timezone
 from typing import Annotated, Any
@@ -35,6 +37,7 @@ from app.store import queue
 from app.store.db import make_engine, make_sessionmaker
 from app.store.migrate import require_current
 from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow, WorkerRow
+from app.store.writer import GroupWriter
 
 PROBLEM = "application/problem+json"
 PathId = Annotated[int, Path(ge=1, le=MAX_ROW_ID, description="The resource's id")]
@@ -226,10 +229,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     engine = make_engine(settings.database_url)
     require_current(engine)
     factory = make_sessionmaker(engine)
-    app = FastAPI(title="stratoplan", version="0.1.0",
+    writer = GroupWriter(engine)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(_app):
+        yield
+        await asyncio.to_thread(writer.close)  # every accepted submission is written before the process exits
+
+    app = FastAPI(title="stratoplan", version="0.1.0", lifespan=lifespan,
                   description="Flight predictions for high-altitude balloon launches: soundings, plans, simulations, GO/NO-GO.")
     app.state.settings = settings
     app.state.engine = engine
+    app.state.writer = writer
 
     async def db():
         # async so FastAPI does not hop to the thread pool twice per request; a
@@ -278,6 +289,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return problem(422, "Unprocessable", str(exc))
 
     v1 = APIRouter(prefix="/v1")
+
+    @v1.post("/simulations", status_code=202, summary="Queue a prediction")
+    async def post_simulation(body: SimulationCreate, idempotency_key: str | None = Header(None, alias="Idempotency-Key")):
+        # First of the routes: FastAPI tries them in order, at ~5 us each.
+        # On the event loop, not the thread pool: the checks are cached and
+        # cheap, and the insert goes to the group-commit writer, which shares
+        # one transaction (one fsync) among the submissions arriving together.
+        # The session is opened here, not by a dependency: FastAPI's generator
+        # dependencies cost more than the rest of this route (make bench).
+        with factory() as session:
+            sub = svc.prepare(session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
+                              sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key,
+                              ensemble=body.ensemble)
+            row, created = await svc.enqueue_grouped(session, sub, writer)
+            return JSONResponse(_simulation_json(row, None if created else session.get(ResultRow, row.id)),
+                                status_code=202 if created else 200, headers={"Location": f"/v1/simulations/{row.id}"})
 
     @v1.post("/soundings", status_code=201, summary="Store a sounding file as it comes", openapi_extra=SOUNDING_BODY)
     async def post_sounding(request: Request, session: DB, format: str | None = Query(None, description="Format; detected if omitted")):
@@ -329,18 +356,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if name not in scenarios.bundled_names():
             raise ScenarioNotFound(f"no bundled scenario {name!r}")
         return json.loads(scenarios.load_plan(name).model_dump_json())
-
-    @v1.post("/simulations", status_code=202, summary="Queue a prediction")
-    async def post_simulation(body: SimulationCreate, session: DB,
-                        idempotency_key: str | None = Header(None, alias="Idempotency-Key")):
-        # On the event loop, not the thread pool: the work is ~1 ms of CPU plus
-        # one short insert (SQLite: serialised in-process by write_lock), and
-        # the thread hop doubled the submit latency under load (make bench).
-        row, created = svc.submit(session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
-                                  sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key,
-                                  ensemble=body.ensemble)
-        return JSONResponse(_simulation_json(row, None if created else session.get(ResultRow, row.id)),
-                            status_code=202 if created else 200, headers={"Location": f"/v1/simulations/{row.id}"})
 
     def job(session: Session, job_id: int, kinds: tuple[str, ...], noun: str) -> SimulationRow:
         row = session.get(SimulationRow, job_id)

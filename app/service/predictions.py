@@ -3,14 +3,16 @@
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import io
 import json
 import math
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-from sqlalchemy import insert, select
+from sqlalchemy import Connection, insert, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -28,6 +30,7 @@ from app.soundings import Sounding, read_sounding
 from app.store import queue
 from app.store.db import RawJSON, write_lock
 from app.store.models import PlanRow, ResultRow, SimulationRow, SoundingRow, utcnow
+from app.store.writer import GroupWriter
 
 _SOUNDING_ARRAYS = ("height_m", "pressure_Pa", "temperature_K", "dewpoint_K", "wind_speed_m_s", "wind_direction_deg",
                     "wind_u_m_s", "wind_v_m_s")
@@ -103,16 +106,24 @@ def chunk_ranges(n_items: int, target_chunks: int = 16, min_size: int = 5, max_s
     return [(a, min(a + size, n_items)) for a in range(0, n_items, size)]
 
 
-def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | None = None, scenario: str | None = None,
-           sounding_id: int | None = None, thermal: bool | None = None, idempotency_key: str | None = None,
-           ensemble: EnsembleSpec | None = None) -> tuple[SimulationRow, bool]:
-    """Store the request and enqueue it in one transaction. Returns (row, created);
-    a repeated Idempotency-Key returns the first job. An ensemble is a parent
-    row with chunk jobs of its members."""
+@dataclass(frozen=True)
+class Submission:
+    """A checked request, ready to store: the job row's column values and, for
+    a batch, its chunks' specs."""
+
+    values: dict
+    chunks: tuple[dict, ...] = ()
+
+
+def prepare(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | None = None, scenario: str | None = None,
+            sounding_id: int | None = None, thermal: bool | None = None, idempotency_key: str | None = None,
+            ensemble: EnsembleSpec | None = None) -> Submission | SimulationRow:
+    """Check a prediction request (plan, sounding, fills) and shape it for
+    ``enqueue``; a repeated Idempotency-Key returns the first job instead."""
     if idempotency_key:
         existing = _by_key(session, idempotency_key, ("flight", "ensemble"))
         if existing is not None:
-            return existing, False
+            return existing
     body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
         get(session, SoundingRow, sounding_id)
@@ -120,22 +131,30 @@ def submit(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | N
     values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key,
               "thermal": plan_thermal if thermal is None else thermal}
     if ensemble is None:
-        return enqueue(session, values)
+        return Submission(values)
     chunks = chunk_ranges(ensemble.members)
     values.update(kind="ensemble", spec={"ensemble": ensemble.model_dump(), "chunks": len(chunks)})
-    return enqueue(session, values, [{"start": a, "stop": b} for a, b in chunks])
+    return Submission(values, tuple({"start": a, "stop": b} for a, b in chunks))
 
 
-def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan | None = None, plan_id: int | None = None,
-                 scenario: str | None = None, preset: str | None = None, sounding_id: int | None = None,
-                 thermal: bool | None = None, idempotency_key: str | None = None) -> tuple[SimulationRow, bool]:
-    """Store a parameter study and enqueue its chunks in one transaction. A
-    preset gives the base plan, the spec and the thermal choice; a request's
-    own spec or thermal flag replaces the preset's."""
+def submit(session: Session, **request) -> tuple[SimulationRow, bool]:
+    """Store a prediction request and enqueue it in one transaction. Returns
+    (row, created); a repeated Idempotency-Key returns the first job. An
+    ensemble is a parent row with chunk jobs of its members. ``request``:
+    the keywords of ``prepare``."""
+    return enqueue(session, prepare(session, **request))
+
+
+def prepare_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan | None = None, plan_id: int | None = None,
+                  scenario: str | None = None, preset: str | None = None, sounding_id: int | None = None,
+                  thermal: bool | None = None, idempotency_key: str | None = None) -> Submission | SimulationRow:
+    """Check a parameter study and shape it for ``enqueue``. A preset gives the
+    base plan, the spec and the thermal choice; a request's own spec or
+    thermal flag replaces the preset's."""
     if idempotency_key:
         existing = _by_key(session, idempotency_key, ("study",))
         if existing is not None:
-            return existing, False
+            return existing
     if preset is not None:
         if any(x is not None for x in (plan, plan_id, scenario)):
             raise PlanError("preset", "give a preset or a plan (plan, plan_id, scenario), not both")
@@ -156,7 +175,13 @@ def submit_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan |
     values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key, "kind": "study",
               "thermal": plan_thermal if thermal is None else thermal,
               "spec": {"study": spec.model_dump(), "thermal": thermal, "preset": preset, "chunks": len(chunks)}}
-    return enqueue(session, values, [{"start": a, "stop": b} for a, b in chunks])
+    return Submission(values, tuple({"start": a, "stop": b} for a, b in chunks))
+
+
+def submit_study(session: Session, spec: StudySpec | None, **request) -> tuple[SimulationRow, bool]:
+    """Store a parameter study and enqueue its chunks in one transaction
+    (``request``: the keywords of ``prepare_study``)."""
+    return enqueue(session, prepare_study(session, spec, **request))
 
 
 def _by_key(session: Session, key: str, kinds: tuple[str, ...]) -> SimulationRow | None:
@@ -168,30 +193,65 @@ def _by_key(session: Session, key: str, kinds: tuple[str, ...]) -> SimulationRow
     return row
 
 
-def enqueue(session: Session, values: dict, chunks: list[dict] | None = None) -> tuple[SimulationRow, bool]:
-    """Insert a job (and, for a batch, its chunk jobs) in one transaction.
-    ``values`` needs plan, sounding_id, thermal, idempotency_key."""
-    now = utcnow()
-    values = {"status": "queued", "kind": "flight", "spec": None, "created_at": now, "attempts": 0, "progress": 0.0,
-              **values}
-    try:
-        with write_lock(session):
-            conn = session.connection()
-            new_id = conn.execute(_INSERT_SIMULATION, values).scalar_one()
-            if chunks:
-                conn.execute(insert(SimulationRow.__table__), [
-                    {**values, "kind": "chunk", "parent_id": new_id, "spec": {"index": i, **c}, "idempotency_key": None}
-                    for i, c in enumerate(chunks)
-                ])
-            session.commit()
-    except IntegrityError:  # a concurrent request with the same key won
-        session.rollback()
-        if values["idempotency_key"] is None:
-            raise
+def _row_values(sub: Submission) -> dict:
+    return {"status": "queued", "kind": "flight", "spec": None, "created_at": utcnow(), "attempts": 0, "progress": 0.0,
+            **sub.values}
+
+
+def _insert(conn: Connection, values: dict, chunks: tuple[dict, ...]) -> int:
+    """Insert a job and its chunk jobs; the job's id. The caller commits."""
+    new_id = conn.execute(_INSERT_SIMULATION, values).scalar_one()
+    if chunks:
+        conn.execute(insert(SimulationRow.__table__), [
+            {**values, "kind": "chunk", "parent_id": new_id, "spec": {"index": i, **c}, "idempotency_key": None}
+            for i, c in enumerate(chunks)
+        ])
+    return new_id
+
+
+def _stored(session: Session, values: dict, new_id: int | None) -> tuple[SimulationRow, bool]:
+    """(row, created) once the insert is done; ``new_id`` None: the insert hit
+    the Idempotency-Key of a concurrent request, which won."""
+    if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
         return _by_key(session, values["idempotency_key"], kinds), False
     # The representation reads the stored plan as data: a read-only parse, once per distinct plan.
     return SimulationRow(id=new_id, **{**values, "plan": _plan_view(values["plan"])}), True
+
+
+def enqueue(session: Session, sub: Submission | SimulationRow) -> tuple[SimulationRow, bool]:
+    """Insert a job (and, for a batch, its chunk jobs) in one transaction.
+    Takes what ``prepare`` gives: a row already stored is returned as it is."""
+    if isinstance(sub, SimulationRow):
+        return sub, False
+    values = _row_values(sub)
+    try:
+        with write_lock(session):
+            new_id = _insert(session.connection(), values, sub.chunks)
+            session.commit()
+    except IntegrityError:
+        session.rollback()
+        if values["idempotency_key"] is None:
+            raise
+        new_id = None  # a concurrent request with the same key won
+    return _stored(session, values, new_id)
+
+
+async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
+                          writer: GroupWriter) -> tuple[SimulationRow, bool]:
+    """``enqueue`` through a group-commit writer (the API's path): the insert
+    shares a transaction, and its fsync, with the submissions that arrived
+    beside it, and the event loop serves others while it commits."""
+    if isinstance(sub, SimulationRow):
+        return sub, False
+    values = _row_values(sub)
+    try:
+        new_id = await asyncio.wrap_future(writer.submit(functools.partial(_insert, values=values, chunks=sub.chunks)))
+    except IntegrityError:
+        if values["idempotency_key"] is None:
+            raise
+        new_id = None  # a concurrent request with the same key won
+    return _stored(session, values, new_id)
 
 
 @functools.lru_cache(maxsize=512)

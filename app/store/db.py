@@ -47,7 +47,11 @@ def write_lock(session: Session):
     """A context manager that serialises this process's write transactions on
     a SQLite engine (SQLite has one writer; threads that collide fall into its
     busy handler, which sleeps in steps of up to 100 ms). A no-op elsewhere."""
-    engine = session.get_bind()
+    return engine_write_lock(session.get_bind())
+
+
+def engine_write_lock(engine: Engine):
+    """``write_lock`` by engine."""
     if engine.dialect.name != "sqlite":
         return contextlib.nullcontext()
     with _LOCKS_GUARD:

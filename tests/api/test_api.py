@@ -70,6 +70,36 @@ def test_idempotent_post_returns_the_first_job(env):
     assert a.status_code == 202 and b.status_code == 200 and a.json()["id"] == b.json()["id"]
 
 
+def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(tmp_path):
+    """Twenty submissions at once through the group-commit writer: each gets
+    its own job, and ten more with one Idempotency-Key get one job between them
+    (the rows that lose the key's race are answered with the winner)."""
+    import asyncio
+
+    import httpx
+
+    url = f"sqlite:///{tmp_path}/api.db"
+    upgrade(url)
+    app = create_app(Settings(database_url=url))
+    body = {"scenario": "weather-balloon-totex-1200", "thermal": False}
+
+    async def flood():
+        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t") as c:
+            plain = [c.post("/v1/simulations", json=body) for _ in range(20)]
+            keyed = [c.post("/v1/simulations", json=body, headers={"Idempotency-Key": "same"}) for _ in range(10)]
+            return await asyncio.gather(*plain), await asyncio.gather(*keyed)
+
+    plain, keyed = asyncio.run(flood())
+    assert [r.status_code for r in plain] == [202] * 20 and len({r.json()["id"] for r in plain}) == 20
+    assert sorted(r.status_code for r in keyed) == [200] * 9 + [202] and len({r.json()["id"] for r in keyed}) == 1
+    app.state.writer.close()
+    assert app.state.writer.transactions <= 10  # 21 jobs; the burst shared commits
+    with make_sessionmaker(make_engine(url))() as s:
+        from app.store.models import SimulationRow
+
+        assert s.query(SimulationRow).count() == 21
+
+
 def test_bad_input_is_problem_details_naming_the_field(env):
     client, _ = env
     plan = client.get("/v1/scenarios/weather-balloon-totex-1200").json()

@@ -123,6 +123,58 @@ def test_a_killed_worker_loses_no_job(server):
         assert c.execute(text("SELECT count(*) FROM results")).scalar() == 1
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
+def test_stopping_the_api_during_a_flood_of_submissions_loses_no_accepted_job(tmp_path, sig):
+    """The API stops (SIGTERM: a clean shutdown; SIGKILL: a crash) while eight
+    clients post back to back: every submission it answered with 202 is in
+    the database, once. The group-commit writer answers only after the commit,
+    and is drained at shutdown."""
+    import threading
+
+    from sqlalchemy import text
+
+    url = f"sqlite:///{tmp_path}/flood.db"
+    upgrade(url)
+    port = _free_port()
+    api = _start(["-m", "uvicorn", "--factory", "app.api.main:create_app", "--host", "127.0.0.1", "--port", str(port)], _env(url))
+    base = f"http://127.0.0.1:{port}"
+    _wait(lambda: _up(base), 60, "the API")
+    accepted, lock, stop = [], threading.Lock(), threading.Event()
+
+    def client():
+        with httpx.Client(base_url=base, timeout=30) as c:
+            while not stop.is_set():
+                try:
+                    r = c.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200", "thermal": False})
+                except httpx.HTTPError:
+                    return  # the server has gone: nothing was acknowledged for this one
+                if r.status_code != 202:
+                    return
+                with lock:
+                    accepted.append(r.json()["id"])
+
+    threads = [threading.Thread(target=client) for _ in range(8)]
+    for t in threads:
+        t.start()
+    _wait(lambda: len(accepted) >= 200, 60, "200 accepted submissions")
+    api.send_signal(sig)
+    assert api.wait(timeout=60) in (0, -sig)  # uvicorn re-raises SIGTERM after its clean shutdown
+    stop.set()
+    for t in threads:
+        t.join(timeout=30)
+    with make_engine(url).connect() as c:
+        stored = c.execute(text("SELECT id FROM simulations")).scalars().all()
+    assert len(accepted) == len(set(accepted)) >= 200
+    assert set(accepted) <= set(stored)
+
+
+def _up(base):
+    try:
+        return httpx.get(f"{base}/health", timeout=1).status_code == 200
+    except httpx.HTTPError:
+        return False
+
+
 def _run_batches(tmp_path, name, n_workers):
     """Submit one ensemble and one study, run them on ``n_workers`` worker
     processes, and return (ensemble summary, study table, workers per batch)."""

@@ -1,0 +1,139 @@
+"""Group commit for the API's job inserts.
+
+Every submission used to be its own transaction on the event loop: on SQLite
+each commit waits for an fsync of the write-ahead log (0.7-1.5 ms here), and
+the loop could serve no one else meanwhile. A ``GroupWriter`` gives the inserts
+to one thread that writes every submission waiting for it in one transaction,
+so the loop keeps serving and a burst of N submissions costs one fsync, not N.
+
+Durability is unchanged: an insert's future resolves only after the commit
+that holds it, so a 202 still means the job is on disk. A row that breaks a
+constraint (a repeated Idempotency-Key) must not fail the rows beside it:
+the batch is then written again one transaction per row.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from concurrent.futures import Future
+from typing import Callable
+
+from sqlalchemy import Connection
+from sqlalchemy.engine import Engine
+from sqlalchemy.exc import IntegrityError
+
+from .db import engine_write_lock
+
+_STOP = object()
+
+
+class GroupWriter:
+    """One writer thread per engine. ``submit(work)`` queues ``work(conn)`` (a
+    callable that writes with the connection and returns a value, such as the
+    new row's id) and returns a Future of that value, resolved once its
+    transaction has committed, or failed with the reason.
+
+    The thread starts with the first submission and stops after ``idle_s``
+    with nothing to do, or on ``close()`` once everything queued before it is
+    written; nothing submitted is dropped.
+    """
+
+    def __init__(self, engine: Engine, max_batch: int = 256, idle_s: float = 5.0):
+        self.engine, self.max_batch, self.idle_s = engine, max_batch, idle_s
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self.transactions = 0  # committed (tests and benchmarks read it)
+
+    @property
+    def running(self) -> bool:
+        """Whether the writer thread is up."""
+        return self._thread is not None
+
+    def submit(self, work: Callable[[Connection], object]) -> Future:
+        future: Future = Future()
+        with self._lock:  # the put and the is-running check are one step (see _idle)
+            self._queue.put((work, future))
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="stratoplan-group-writer", daemon=True)
+                self._thread.start()
+        return future
+
+    def close(self, timeout_s: float = 30.0) -> None:
+        """Write everything queued so far, then stop the thread."""
+        with self._lock:
+            thread = self._thread
+            if thread is None:
+                return
+            self._queue.put(_STOP)
+        thread.join(timeout_s)
+
+    def _run(self) -> None:
+        stopping, conn = False, None
+        try:
+            while True:
+                try:
+                    item = self._queue.get_nowait() if stopping else self._queue.get(timeout=self.idle_s)
+                except queue.Empty:
+                    if self._idle():
+                        return
+                    continue
+                if item is _STOP:  # write what is queued, then leave
+                    stopping = True
+                    continue
+                batch = [item]
+                while len(batch) < self.max_batch:
+                    try:
+                        item = self._queue.get_nowait()
+                    except queue.Empty:
+                        break
+                    if item is _STOP:
+                        stopping = True
+                    else:
+                        batch.append(item)
+                try:
+                    conn = conn or self.engine.connect()
+                    self._write(conn, batch)
+                except BaseException as exc:  # noqa: BLE001 - the database is away: each waiter hears why
+                    for _, fut in batch:
+                        if not fut.done():
+                            fut.set_exception(exc)
+                    if conn is not None:
+                        conn.close()
+                    conn = None  # a fresh connection for the next batch
+        finally:
+            if conn is not None:
+                conn.close()
+
+    def _idle(self) -> bool:
+        """Leave only when nothing is queued; a submit that takes the lock after
+        this starts a new thread."""
+        with self._lock:
+            if self._queue.empty():
+                self._thread = None
+                return True
+            return False
+
+    def _write(self, conn: Connection, batch: list) -> None:
+        live = [(work, fut) for work, fut in batch if fut.set_running_or_notify_cancel()]
+        if len(live) > 1:
+            try:
+                with engine_write_lock(self.engine), conn.begin():
+                    values = [work(conn) for work, _ in live]
+            except IntegrityError:  # one row's fault: each row gets its own transaction
+                pass
+            else:
+                self.transactions += 1
+                for (_, fut), value in zip(live, values):
+                    fut.set_result(value)
+                return
+        for work, fut in live:
+            try:
+                with engine_write_lock(self.engine), conn.begin():
+                    value = work(conn)
+            except IntegrityError as exc:
+                fut.set_exception(exc)
+                continue
+            self.transactions += 1
+            fut.set_result(value)

@@ -1,0 +1,50 @@
+"""A database for the store's tests: SQLite always, PostgreSQL too when
+STRATOPLAN_TEST_POSTGRES_URL is set (.ci/run sets it)."""
+
+import os
+import uuid
+
+import pytest
+
+from app.store.db import make_engine, make_sessionmaker
+from app.store.migrate import upgrade
+
+PG_URL = os.environ.get("STRATOPLAN_TEST_POSTGRES_URL")
+
+
+def _postgres_database():
+    """A throw-away database on the PostgreSQL of STRATOPLAN_TEST_POSTGRES_URL
+    (set by .ci/run), or skip."""
+    if not PG_URL:
+        pytest.skip("PostgreSQL queue tests skipped: set STRATOPLAN_TEST_POSTGRES_URL to run them")
+    try:
+        import sqlalchemy as sa
+
+        admin = sa.create_engine(PG_URL, isolation_level="AUTOCOMMIT")
+        name = f"stratoplan_test_{uuid.uuid4().hex[:12]}"
+        with admin.connect() as c:
+            c.execute(sa.text(f"CREATE DATABASE {name}"))
+    except Exception as exc:  # no server, no driver: the SQLite runs still cover the queue
+        pytest.skip(f"PostgreSQL not available at {PG_URL}: {type(exc).__name__}")
+    url = PG_URL.rsplit("/", 1)[0] + "/" + name
+
+    def drop():
+        with admin.connect() as c:
+            c.execute(sa.text(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)"))
+        admin.dispose()
+
+    return url, drop
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def factory(request, tmp_path):
+    if request.param == "sqlite":
+        url, drop = f"sqlite:///{tmp_path}/q.db", None
+    else:
+        url, drop = _postgres_database()
+    upgrade(url)
+    engine = make_engine(url)
+    yield make_sessionmaker(engine)
+    engine.dispose()
+    if drop:
+        drop()
