@@ -249,6 +249,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield s
 
     DB = Annotated[Session, Depends(db)]
+    IdempotencyKey = Annotated[str | None, Header(alias="Idempotency-Key", min_length=1, max_length=200,
+                                                    description="Retrying a POST with the same key returns the first job",
+                                                    examples=["launch-2026-12-15-exp1"])]
 
     app.add_middleware(Guard, max_body_bytes=settings.max_body_bytes, keys=frozenset(settings.keys))
 
@@ -291,7 +294,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     v1 = APIRouter(prefix="/v1")
 
     @v1.post("/simulations", status_code=202, summary="Queue a prediction")
-    async def post_simulation(body: SimulationCreate, idempotency_key: str | None = Header(None, alias="Idempotency-Key")):
+    async def post_simulation(body: SimulationCreate, idempotency_key: IdempotencyKey = None):
         # First of the routes: FastAPI tries them in order, at ~5 us each.
         # On the event loop, not the thread pool: the checks are cached and
         # cheap, and the insert goes to the group-commit writer, which shares
@@ -437,7 +440,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return {"items": out}
 
     @v1.post("/studies", status_code=202, summary="Queue a parameter study (split into chunks across workers)")
-    def post_study(body: StudyCreate, session: DB, idempotency_key: str | None = Header(None, alias="Idempotency-Key")):
+    def post_study(body: StudyCreate, session: DB, idempotency_key: IdempotencyKey = None):
         row, created = svc.submit_study(session, body.spec(), plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
                                         preset=body.preset, sounding_id=body.sounding_id, thermal=body.thermal,
                                         idempotency_key=idempotency_key)

@@ -13,6 +13,8 @@ from types import MappingProxyType
 
 import numpy as np
 from sqlalchemy import Connection, insert, select
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -82,8 +84,15 @@ def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
     return row
 
 
-# Core insert with bound parameters: compiled once, cached, no ORM unit of work.
-_INSERT_SIMULATION = insert(SimulationRow.__table__).returning(SimulationRow.__table__.c.id)
+# Core inserts with bound parameters: compiled once, cached, no ORM unit of work.
+_JOBS = SimulationRow.__table__
+_INSERT_SIMULATION = insert(_JOBS).returning(_JOBS.c.id)
+# With an Idempotency-Key: a key already taken inserts nothing and returns no
+# id, instead of an IntegrityError that would fail the whole group commit.
+_INSERT_KEYED = {
+    "sqlite": sqlite_insert(_JOBS).on_conflict_do_nothing(index_elements=["idempotency_key"]).returning(_JOBS.c.id),
+    "postgresql": pg_insert(_JOBS).on_conflict_do_nothing(index_elements=["idempotency_key"]).returning(_JOBS.c.id),
+}
 
 
 def resolve_plan_json(session: Session, plan: LaunchPlan | None, plan_id: int | None, scenario: str | None) -> str:
@@ -198,11 +207,13 @@ def _row_values(sub: Submission) -> dict:
             **sub.values}
 
 
-def _insert(conn: Connection, values: dict, chunks: tuple[dict, ...]) -> int:
-    """Insert a job and its chunk jobs; the job's id. The caller commits."""
-    new_id = conn.execute(_INSERT_SIMULATION, values).scalar_one()
-    if chunks:
-        conn.execute(insert(SimulationRow.__table__), [
+def _insert(conn: Connection, values: dict, chunks: tuple[dict, ...]) -> int | None:
+    """Insert a job and its chunk jobs; the job's id, or None when its
+    Idempotency-Key is taken (the first job stands). The caller commits."""
+    stmt = _INSERT_KEYED.get(conn.dialect.name, _INSERT_SIMULATION) if values["idempotency_key"] else _INSERT_SIMULATION
+    new_id = conn.execute(stmt, values).scalar_one_or_none()
+    if new_id is not None and chunks:
+        conn.execute(insert(_JOBS), [
             {**values, "kind": "chunk", "parent_id": new_id, "spec": {"index": i, **c}, "idempotency_key": None}
             for i, c in enumerate(chunks)
         ])
@@ -211,7 +222,7 @@ def _insert(conn: Connection, values: dict, chunks: tuple[dict, ...]) -> int:
 
 def _stored(session: Session, values: dict, new_id: int | None) -> tuple[SimulationRow, bool]:
     """(row, created) once the insert is done; ``new_id`` None: the insert hit
-    the Idempotency-Key of a concurrent request, which won."""
+    the Idempotency-Key of a concurrent request, which won (committed by now)."""
     if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
         return _by_key(session, values["idempotency_key"], kinds), False
@@ -244,6 +255,7 @@ async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
     beside it, and the event loop serves others while it commits."""
     if isinstance(sub, SimulationRow):
         return sub, False
+    session.close()  # hand back the connection prepare's reads took: none is held while waiting
     values = _row_values(sub)
     try:
         new_id = await asyncio.wrap_future(writer.submit(functools.partial(_insert, values=values, chunks=sub.chunks)))

@@ -7,9 +7,10 @@ to one thread that writes every submission waiting for it in one transaction,
 so the loop keeps serving and a burst of N submissions costs one fsync, not N.
 
 Durability is unchanged: an insert's future resolves only after the commit
-that holds it, so a 202 still means the job is on disk. A row that breaks a
-constraint (a repeated Idempotency-Key) must not fail the rows beside it:
-the batch is then written again one transaction per row.
+that holds it, so a 202 still means the job is on disk. A row that fails (a
+broken constraint, a value the database refuses, a deadlock with another
+process) must not fail the rows beside it: the batch is then written again
+one transaction per row, and each waiter hears only its own row's fate.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import Callable
 
 from sqlalchemy import Connection
 from sqlalchemy.engine import Engine
-from sqlalchemy.exc import IntegrityError
+from sqlalchemy.exc import DBAPIError
 
 from .db import engine_write_lock
 
@@ -70,7 +71,7 @@ class GroupWriter:
         thread.join(timeout_s)
 
     def _run(self) -> None:
-        stopping, conn = False, None
+        stopping = False
         try:
             while True:
                 try:
@@ -92,19 +93,22 @@ class GroupWriter:
                         stopping = True
                     else:
                         batch.append(item)
+                # Claimed here: a waiter that went away before now is skipped,
+                # and none can go away (cancel) once its write has begun.
+                live = [(work, fut) for work, fut in batch if fut.set_running_or_notify_cancel()]
                 try:
-                    conn = conn or self.engine.connect()
-                    self._write(conn, batch)
-                except BaseException as exc:  # noqa: BLE001 - the database is away: each waiter hears why
-                    for _, fut in batch:
+                    self._write(live)
+                except BaseException as exc:  # noqa: BLE001 - never leave a waiter hanging
+                    for _, fut in live:
                         if not fut.done():
                             fut.set_exception(exc)
-                    if conn is not None:
-                        conn.close()
-                    conn = None  # a fresh connection for the next batch
         finally:
-            if conn is not None:
-                conn.close()
+            with self._lock:  # whatever ended the loop, a later submit starts a thread again
+                if self._thread is threading.current_thread():
+                    self._thread = None
+                    if not self._queue.empty() and not stopping:
+                        self._thread = threading.Thread(target=self._run, name="stratoplan-group-writer", daemon=True)
+                        self._thread.start()
 
     def _idle(self) -> bool:
         """Leave only when nothing is queued; a submit that takes the lock after
@@ -115,25 +119,44 @@ class GroupWriter:
                 return True
             return False
 
-    def _write(self, conn: Connection, batch: list) -> None:
-        live = [(work, fut) for work, fut in batch if fut.set_running_or_notify_cancel()]
-        if len(live) > 1:
-            try:
-                with engine_write_lock(self.engine), conn.begin():
-                    values = [work(conn) for work, _ in live]
-            except IntegrityError:  # one row's fault: each row gets its own transaction
-                pass
-            else:
-                self.transactions += 1
-                for (_, fut), value in zip(live, values):
+    def _write(self, live: list) -> None:
+        """Write claimed (work, future) pairs. One transaction for the batch; if it fails for a reason other than
+        a lost database, one transaction per row, so each row answers for
+        itself. A connection is checked out per batch: the pool's pre-ping
+        then replaces one the database dropped while the writer was idle."""
+        if not live:
+            return
+        try:
+            with self.engine.connect() as conn:
+                if len(live) > 1:
+                    try:
+                        with engine_write_lock(self.engine), conn.begin():
+                            values = [work(conn) for work, _ in live]
+                    except Exception as exc:  # noqa: BLE001 - one row's fault: each row on its own below
+                        if _lost(exc):
+                            raise
+                    else:
+                        self.transactions += 1
+                        for (_, fut), value in zip(live, values):
+                            fut.set_result(value)
+                        return
+                for work, fut in live:
+                    try:
+                        with engine_write_lock(self.engine), conn.begin():
+                            value = work(conn)
+                    except Exception as exc:  # noqa: BLE001 - this row's own fault, told to its waiter
+                        if _lost(exc):
+                            raise
+                        fut.set_exception(exc)
+                        continue
+                    self.transactions += 1
                     fut.set_result(value)
-                return
-        for work, fut in live:
-            try:
-                with engine_write_lock(self.engine), conn.begin():
-                    value = work(conn)
-            except IntegrityError as exc:
-                fut.set_exception(exc)
-                continue
-            self.transactions += 1
-            fut.set_result(value)
+        except BaseException as exc:  # noqa: BLE001 - the database is away: each waiter left hears why
+            for _, fut in live:
+                if not fut.done():
+                    fut.set_exception(exc)
+
+
+def _lost(exc: BaseException) -> bool:
+    """Whether the connection died (the database is away), as opposed to one row failing."""
+    return isinstance(exc, DBAPIError) and exc.connection_invalidated

@@ -1,6 +1,7 @@
 """The HTTP API end to end: sounding in, prediction queued, worker runs it,
 verdict and trajectory out; errors as problem details naming the field."""
 
+import time
 from pathlib import Path
 
 import pytest
@@ -71,9 +72,11 @@ def test_idempotent_post_returns_the_first_job(env):
 
 
 def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(tmp_path):
-    """Twenty submissions at once through the group-commit writer: each gets
-    its own job, and ten more with one Idempotency-Key get one job between them
-    (the rows that lose the key's race are answered with the winner)."""
+    """Submissions at once through the group-commit writer: twenty plain ones
+    get a job each; ten with one Idempotency-Key get one job between them (the
+    rows that lose the key's race are answered with the winner); forty with
+    keys of their own, more than the connection pool holds (15), all go
+    through: no request holds a connection while it waits for the commit."""
     import asyncio
 
     import httpx
@@ -84,20 +87,26 @@ def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(t
     body = {"scenario": "weather-balloon-totex-1200", "thermal": False}
 
     async def flood():
-        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t") as c:
-            plain = [c.post("/v1/simulations", json=body) for _ in range(20)]
-            keyed = [c.post("/v1/simulations", json=body, headers={"Idempotency-Key": "same"}) for _ in range(10)]
-            return await asyncio.gather(*plain), await asyncio.gather(*keyed)
+        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t", timeout=60) as c:
+            plain = await asyncio.gather(*(c.post("/v1/simulations", json=body) for _ in range(20)))
+            same = await asyncio.gather(*(c.post("/v1/simulations", json=body, headers={"Idempotency-Key": "same"})
+                                          for _ in range(10)))
+            own = await asyncio.gather(*(c.post("/v1/simulations", json=body, headers={"Idempotency-Key": f"own-{i}"})
+                                         for i in range(40)))
+            return plain, same, own
 
-    plain, keyed = asyncio.run(flood())
+    t0 = time.monotonic()
+    plain, same, own = asyncio.run(flood())
+    assert time.monotonic() - t0 < 20  # a pool stall would wait out its 30 s timeout
     assert [r.status_code for r in plain] == [202] * 20 and len({r.json()["id"] for r in plain}) == 20
-    assert sorted(r.status_code for r in keyed) == [200] * 9 + [202] and len({r.json()["id"] for r in keyed}) == 1
+    assert sorted(r.status_code for r in same) == [200] * 9 + [202] and len({r.json()["id"] for r in same}) == 1
+    assert [r.status_code for r in own] == [202] * 40 and len({r.json()["id"] for r in own}) == 40
     app.state.writer.close()
-    assert app.state.writer.transactions <= 10  # 21 jobs; the burst shared commits
+    assert app.state.writer.transactions <= 20  # 61 jobs: the bursts shared commits
     with make_sessionmaker(make_engine(url))() as s:
         from app.store.models import SimulationRow
 
-        assert s.query(SimulationRow).count() == 21
+        assert s.query(SimulationRow).count() == 61
 
 
 def test_bad_input_is_problem_details_naming_the_field(env):
@@ -115,6 +124,10 @@ def test_bad_input_is_problem_details_naming_the_field(env):
     path = str(Path(scenarios.__file__).parent / "paper-exp1-dual.json")
     r = client.post("/v1/simulations", json={"scenario": path})
     assert r.status_code == 404 and "no bundled scenario" in r.json()["detail"]
+    # The key's column holds 200 characters: a longer key is the client's fault, not a database error (500).
+    for route in ("/v1/simulations", "/v1/studies"):
+        r = client.post(route, json={"scenario": "weather-balloon-totex-1200"}, headers={"Idempotency-Key": "k" * 201})
+        assert r.status_code == 422 and r.json()["field"] == "header.Idempotency-Key", r.text
 
 
 def test_cancel_and_conflicts(env):

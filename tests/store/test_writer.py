@@ -6,8 +6,8 @@ import threading
 import time
 
 import pytest
-from sqlalchemy import Column, Integer, MetaData, String, Table, create_engine, func, insert, select
-from sqlalchemy.exc import IntegrityError, OperationalError
+from sqlalchemy import Column, Integer, MetaData, String, Table, create_engine, func, insert, select, text
+from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError
 
 from app.store.writer import GroupWriter
 
@@ -47,17 +47,63 @@ def test_a_burst_shares_one_transaction_and_every_insert_lands_once(engine):
     writer.close()
 
 
-def test_a_row_that_breaks_a_constraint_fails_alone(engine):
+def _bad_sql(conn):
+    conn.execute(text("SELECT * FROM no_such_table"))
+
+
+def _raises(conn):
+    raise ValueError("a bug in one row's work")
+
+
+@pytest.mark.parametrize("bad, error", [(_put("taken"), IntegrityError), (_bad_sql, DBAPIError), (_raises, ValueError)],
+                         ids=["constraint", "sql-error", "exception"])
+def test_a_row_that_fails_fails_alone_and_the_rows_beside_it_land(engine, bad, error):
     writer = GroupWriter(engine)
     writer.submit(_put("taken")).result(timeout=30)
-    hold = writer.submit(_put("hold", pause_s=0.3))
-    futures = {k: writer.submit(_put(k)) for k in ("a", "b", "taken", "c", "d")}
+    hold = writer.submit(_put("hold", pause_s=0.3))  # the rest queue up behind it: one batch
+    futures = {k: writer.submit(_put(k)) for k in ("a", "b")}
+    futures["bad"] = writer.submit(bad)
+    futures.update({k: writer.submit(_put(k)) for k in ("c", "d")})
     hold.result(timeout=30)
-    with pytest.raises(IntegrityError):
-        futures["taken"].result(timeout=30)
+    with pytest.raises(error):
+        futures["bad"].result(timeout=30)
     assert all(futures[k].result(timeout=30) for k in "abcd")
     assert _keys(engine) == ["a", "b", "c", "d", "hold", "taken"]
     writer.close()
+
+
+def test_a_writer_whose_write_breaks_still_answers_and_serves_the_next(engine, monkeypatch):
+    writer = GroupWriter(engine)
+    real, calls = writer._write, []
+
+    def broken_once(live):
+        calls.append(1)
+        if len(calls) == 1:
+            raise RuntimeError("broken writer")
+        return real(live)
+
+    monkeypatch.setattr(writer, "_write", broken_once)
+    with pytest.raises(RuntimeError):
+        writer.submit(_put("first")).result(timeout=30)
+    assert writer.submit(_put("second")).result(timeout=30)
+    writer.close()
+    assert _keys(engine) == ["second"]
+
+
+def test_a_connection_the_database_dropped_is_replaced(engine):
+    """PostgreSQL restarts or an idle timeout end the server side of pooled
+    connections; the writer checks one out per batch, so the pool's pre-ping
+    replaces it and no submission fails."""
+    if engine.dialect.name != "postgresql":
+        pytest.skip("SQLite connections are not dropped by a server")
+    writer = GroupWriter(engine)
+    writer.submit(_put("before")).result(timeout=30)
+    with engine.connect() as c:  # end every other session on this database
+        c.execute(text("SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                       "WHERE datname = current_database() AND pid <> pg_backend_pid()"))
+    assert writer.submit(_put("after")).result(timeout=30)
+    writer.close()
+    assert _keys(engine) == ["after", "before"]
 
 
 def test_close_writes_everything_queued_then_stops_and_a_later_submit_starts_again(engine):
