@@ -7,6 +7,7 @@ Run with ``make run`` (API and a worker) or ``uvicorn app.api.main:app``.
 
 import asyncio
 import contextlib
+import gc
 import json
 from datetime import datetime, timedelta, timezone
 from typing import Annotated, Any
@@ -233,6 +234,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(_app):
+        svc.warm_up()
+        # Move the ~230k long-lived objects of the imports (numba's type system
+        # above all) out of the collector's view: each full collection scanned
+        # them, a 120 ms pause for every request in flight (make bench's p99).
+        gc.collect()
+        gc.freeze()
         yield
         await asyncio.to_thread(writer.close)  # every accepted submission is written before the process exits
 

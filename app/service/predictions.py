@@ -283,6 +283,12 @@ def check_buildable(plan_json: str) -> bool:
     return plan.options.thermal
 
 
+def warm_up() -> None:
+    """Do once, at startup, what the first submission would otherwise pay for
+    (0.3 s: numba loads its type system when the first plan is checked)."""
+    check_buildable(bundled_plan_json("weather-balloon-totex-1200"))
+
+
 def job_environment(session: Session, job: SimulationRow, plan: LaunchPlan):
     """(environment or None for the plan's own, warnings) of a job."""
     if job.sounding_id is not None:
