@@ -2,7 +2,8 @@
 
 Starts uvicorn and one worker on a temporary SQLite file, measures one
 end-to-end prediction with an idle worker, then submits 1000 simulations
-from 20 concurrent clients and checks that every job is stored.
+from 20 concurrent httpx clients (twice: sync clients on threads, then async
+clients) and checks that every job is stored.
 Prints JSON lines {"name": ..., "value": ...}.
 """
 
@@ -17,6 +18,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -30,6 +32,7 @@ from app.store.migrate import upgrade  # noqa: E402
 N_JOBS, N_CLIENTS = 1000, 20
 CLIENT_PROCESSES = int(os.environ.get("LOAD_CLIENT_PROCESSES", "2"))
 BODY = {"scenario": "weather-balloon-totex-1200", "thermal": False}
+TRACE = bool(os.environ.get("LOAD_TRACE"))  # print "start latency_ms" per request to stderr
 
 
 def _cpu_s(pid: int) -> float:
@@ -41,10 +44,47 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[list[float], float]:
-    """``n_clients`` concurrent clients (asyncio tasks, each with its own
-    connection) posting ``n_jobs`` in all, back to back; (latencies [ms],
-    the clients' CPU seconds from the start signal on)."""
+def _trace(t0: float, ms: float) -> None:
+    if TRACE:
+        print(f"{t0:.4f} {ms:.1f}", file=sys.stderr)
+
+
+def _flood_threads(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[list[float], float]:
+    """``n_clients`` concurrent clients (an ``httpx.Client`` on a thread each,
+    its own connection) posting ``n_jobs`` in all, back to back; (latencies
+    [ms], the clients' CPU seconds from the start signal on)."""
+    latencies = []
+
+    def client(c: httpx.Client):
+        for _ in range(n_jobs // n_clients):
+            t0 = time.perf_counter()
+            r = c.post("/v1/simulations", json=BODY)
+            latencies.append((time.perf_counter() - t0) * 1000)  # list.append is atomic
+            assert r.status_code == 202, r.text
+            _trace(t0, latencies[-1])
+
+    # Open every client and its connection before the clock starts: creating
+    # an httpx client costs ~20 ms of CPU, which would land in the others' latency.
+    clients = [httpx.Client(base_url=base, timeout=60) for _ in range(n_clients)]
+    for c in clients:
+        c.get("/health")
+    threads = [threading.Thread(target=client, args=(c,)) for c in clients]
+    if barrier is not None:
+        barrier.wait()
+    cpu0 = time.process_time()
+    try:
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        return latencies, time.process_time() - cpu0
+    finally:
+        for c in clients:
+            c.close()
+
+
+async def _flood_async(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[list[float], float]:
+    """As ``_flood_threads`` with ``httpx.AsyncClient``s as tasks on one event loop."""
     latencies = []
 
     async def client(c: httpx.AsyncClient):
@@ -53,11 +93,8 @@ async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[
             r = await c.post("/v1/simulations", json=BODY)
             latencies.append((time.perf_counter() - t0) * 1000)
             assert r.status_code == 202, r.text
-            if os.environ.get("LOAD_TRACE"):
-                print(f"{t0:.4f} {latencies[-1]:.1f}", file=sys.stderr)
+            _trace(t0, latencies[-1])
 
-    # Open every client and its connection before the clock starts: creating
-    # an httpx client costs ~20 ms of CPU, which would land in the others' latency.
     clients = [httpx.AsyncClient(base_url=base, timeout=60) for _ in range(n_clients)]
     for c in clients:
         await c.get("/health")
@@ -72,21 +109,27 @@ async def _flood(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[
             await c.aclose()
 
 
-def _client_process(base, n_clients, n_jobs, barrier, out):
-    out.put(asyncio.run(_flood(base, n_clients, n_jobs, barrier)))
+def _client_process(base, n_clients, n_jobs, barrier, out, mode):
+    if mode == "async":
+        out.put(asyncio.run(_flood_async(base, n_clients, n_jobs, barrier)))
+    else:
+        out.put(_flood_threads(base, n_clients, n_jobs, barrier))
 
 
-def flood(base: str) -> tuple[list[float], float]:
-    """N_CLIENTS clients in CLIENT_PROCESSES processes (one event loop each;
-    one Python process cannot drive 20 clients without its own CPU queue
-    landing in the measured latency). Returns (latencies [ms], client CPU [s],
-    wall time from the start signal to the last answer [s])."""
+def flood(base: str, mode: str = "threads") -> tuple[list[float], float, float]:
+    """N_CLIENTS clients in CLIENT_PROCESSES processes (one Python process
+    cannot drive 20 clients without its own CPU queue landing in the measured
+    latency). ``mode``: "threads" (httpx.Client, 0.9 ms of client CPU per
+    request here) or "async" (httpx.AsyncClient, 1.7 ms: asyncio's and
+    anyio's machinery; that CPU is taken from the server on these 2 cores).
+    Returns (latencies [ms], client CPU [s], wall time from the start signal
+    to the last answer [s])."""
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     barrier, out = ctx.Barrier(CLIENT_PROCESSES + 1), ctx.Queue()
     procs = [ctx.Process(target=_client_process, args=(base, N_CLIENTS // CLIENT_PROCESSES, N_JOBS // CLIENT_PROCESSES,
-                                                        barrier, out)) for _ in range(CLIENT_PROCESSES)]
+                                                        barrier, out, mode)) for _ in range(CLIENT_PROCESSES)]
     for p in procs:
         p.start()
     barrier.wait()
@@ -128,17 +171,22 @@ def main():
                     print(json.dumps({"name": "end_to_end_single_ms", "value": round((time.perf_counter() - t0) * 1000, 1)}))
         worker.send_signal(signal.SIGTERM)  # measure the API alone while the flood arrives
         worker.wait(timeout=60)
-        api_cpu0 = _cpu_s(api.pid)
-        latencies, client_cpu, wall = flood(base)
-        print(json.dumps({"name": "submit_cpu_ms_per_request_api", "value": round((_cpu_s(api.pid) - api_cpu0) / N_JOBS * 1000, 2)}))
-        print(json.dumps({"name": "submit_cpu_ms_per_request_clients", "value": round(client_cpu / N_JOBS * 1000, 2)}))
-        latencies.sort()
-        print(json.dumps({"name": "submit_p50_ms", "value": round(statistics.median(latencies), 1)}))
-        print(json.dumps({"name": "submit_p99_ms", "value": round(latencies[int(0.99 * len(latencies)) - 1], 1)}))
-        print(json.dumps({"name": "submit_throughput_per_s", "value": round(len(latencies) / wall, 1)}))
+        # The figures are for httpx.Client clients on threads; the same flood
+        # from httpx.AsyncClient clients, which cost the shared cores twice the
+        # CPU per request, is reported beside them (names ending _async_clients).
+        for mode, suffix in (("threads", ""), ("async", "_async_clients")):
+            api_cpu0 = _cpu_s(api.pid)
+            latencies, client_cpu, wall = flood(base, mode)
+            latencies.sort()
+            for name, value in (("submit_cpu_ms_per_request_api", (_cpu_s(api.pid) - api_cpu0) / N_JOBS * 1000),
+                                ("submit_cpu_ms_per_request_clients", client_cpu / N_JOBS * 1000),
+                                ("submit_p50_ms", statistics.median(latencies)),
+                                ("submit_p99_ms", latencies[int(0.99 * len(latencies)) - 1]),
+                                ("submit_throughput_per_s", len(latencies) / wall)):
+                print(json.dumps({"name": name + suffix, "value": round(value, 2 if "cpu" in name else 1)}))
         with httpx.Client(base_url=base, timeout=30) as c:
             queued = c.get("/health").json()["queued"]
-        print(json.dumps({"name": "jobs_lost", "value": N_JOBS - queued}))
+        print(json.dumps({"name": "jobs_lost", "value": 2 * N_JOBS - queued}))
     finally:
         for p in (api, worker):
             if p.poll() is None:
