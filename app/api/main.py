@@ -240,8 +240,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # them, a 120 ms pause for every request in flight (make bench's p99).
         gc.collect()
         gc.freeze()
-        yield
-        await asyncio.to_thread(writer.close)  # every accepted submission is written before the process exits
+        try:
+            yield
+        finally:
+            await asyncio.to_thread(writer.close)  # every accepted submission is written before the process exits
+            gc.unfreeze()  # an app started and stopped in a longer process (tests) can be collected again
 
     app = FastAPI(title="stratoplan", version="0.1.0", lifespan=lifespan,
                   description="Flight predictions for high-altitude balloon launches: soundings, plans, simulations, GO/NO-GO.")
@@ -306,15 +309,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # On the event loop, not the thread pool: the checks are cached and
         # cheap, and the insert goes to the group-commit writer, which shares
         # one transaction (one fsync) among the submissions arriving together.
+        # Reads of stored rows (a key, a plan_id, a sounding) go to a worker
+        # thread: waiting for a pooled connection must not block the loop.
         # The session is opened here, not by a dependency: FastAPI's generator
         # dependencies cost more than the rest of this route (make bench).
+        request = dict(plan=body.plan, plan_id=body.plan_id, scenario=body.scenario, sounding_id=body.sounding_id,
+                       thermal=body.thermal, idempotency_key=idempotency_key, ensemble=body.ensemble)
         with factory() as session:
-            sub = svc.prepare(session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
-                              sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key,
-                              ensemble=body.ensemble)
+            if svc.reads_database(**request):
+                sub = await asyncio.to_thread(svc.prepare, session, **request)
+            else:
+                sub = svc.prepare(session, **request)
             row, created = await svc.enqueue_grouped(session, sub, writer)
-            return JSONResponse(_simulation_json(row, None if created else session.get(ResultRow, row.id)),
-                                status_code=202 if created else 200, headers={"Location": f"/v1/simulations/{row.id}"})
+            result = None if created else await asyncio.to_thread(session.get, ResultRow, row.id)
+            return JSONResponse(_simulation_json(row, result), status_code=202 if created else 200,
+                                headers={"Location": f"/v1/simulations/{row.id}"})
 
     @v1.post("/soundings", status_code=201, summary="Store a sounding file as it comes", openapi_extra=SOUNDING_BODY)
     async def post_sounding(request: Request, session: DB, format: str | None = Query(None, description="Format; detected if omitted")):

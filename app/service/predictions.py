@@ -220,12 +220,19 @@ def _insert(conn: Connection, values: dict, chunks: tuple[dict, ...]) -> int | N
     return new_id
 
 
-def _stored(session: Session, values: dict, new_id: int | None) -> tuple[SimulationRow, bool]:
-    """(row, created) once the insert is done; ``new_id`` None: the insert hit
-    the Idempotency-Key of a concurrent request, which won (committed by now)."""
+def _stored(session: Session, values: dict, new_id: int | None,
+            error: IntegrityError | None = None) -> tuple[SimulationRow, bool]:
+    """(row, created) once the insert is done. ``new_id`` None: the job's
+    Idempotency-Key was taken by a concurrent request, whose job is the
+    answer (committed by now). ``error``: the IntegrityError that said so
+    where the dialect has no ON CONFLICT; raised again when no job holds the
+    key, because then another constraint failed."""
     if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
-        return _by_key(session, values["idempotency_key"], kinds), False
+        row = _by_key(session, values["idempotency_key"], kinds) if values["idempotency_key"] else None
+        if row is None:
+            raise error or RuntimeError("an insert that returned no id left no job under its Idempotency-Key")
+        return row, False
     # The representation reads the stored plan as data: a read-only parse, once per distinct plan.
     return SimulationRow(id=new_id, **{**values, "plan": _plan_view(values["plan"])}), True
 
@@ -240,29 +247,36 @@ def enqueue(session: Session, sub: Submission | SimulationRow) -> tuple[Simulati
         with write_lock(session):
             new_id = _insert(session.connection(), values, sub.chunks)
             session.commit()
-    except IntegrityError:
+    except IntegrityError as exc:
         session.rollback()
-        if values["idempotency_key"] is None:
-            raise
-        new_id = None  # a concurrent request with the same key won
+        return _stored(session, values, None, exc)
     return _stored(session, values, new_id)
+
+
+def reads_database(*, plan_id: int | None = None, sounding_id: int | None = None, idempotency_key: str | None = None,
+                   **_request) -> bool:
+    """Whether ``prepare`` reads stored rows for this request: an async
+    caller then runs it in a worker thread, because waiting for a pooled
+    connection must never block the event loop."""
+    return plan_id is not None or sounding_id is not None or idempotency_key is not None
 
 
 async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
                           writer: GroupWriter) -> tuple[SimulationRow, bool]:
     """``enqueue`` through a group-commit writer (the API's path): the insert
     shares a transaction, and its fsync, with the submissions that arrived
-    beside it, and the event loop serves others while it commits."""
+    beside it, and the event loop serves others while it commits. Reads
+    (a taken key's first job) run in a worker thread."""
     if isinstance(sub, SimulationRow):
         return sub, False
     session.close()  # hand back the connection prepare's reads took: none is held while waiting
     values = _row_values(sub)
     try:
         new_id = await asyncio.wrap_future(writer.submit(functools.partial(_insert, values=values, chunks=sub.chunks)))
-    except IntegrityError:
-        if values["idempotency_key"] is None:
-            raise
-        new_id = None  # a concurrent request with the same key won
+    except IntegrityError as exc:
+        return await asyncio.to_thread(_stored, session, values, None, exc)
+    if new_id is None:
+        return await asyncio.to_thread(_stored, session, values, None)
     return _stored(session, values, new_id)
 
 

@@ -22,7 +22,7 @@ from typing import Callable
 
 from sqlalchemy import Connection
 from sqlalchemy.engine import Engine
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import DataError, DBAPIError, IntegrityError
 
 from .db import engine_write_lock
 
@@ -57,9 +57,25 @@ class GroupWriter:
         with self._lock:  # the put and the is-running check are one step (see _idle)
             self._queue.put((work, future))
             if self._thread is None:
-                self._thread = threading.Thread(target=self._run, name="stratoplan-group-writer", daemon=True)
-                self._thread.start()
+                self._start()
         return future
+
+    def _start(self) -> None:
+        """Start the thread (the lock held). If it cannot start, what is queued
+        fails with the reason instead of waiting for a thread that never runs."""
+        thread = threading.Thread(target=self._run, name="stratoplan-group-writer", daemon=True)
+        try:
+            thread.start()
+        except BaseException as exc:  # noqa: BLE001 - "can't start new thread", interpreter shutdown
+            while True:
+                try:
+                    item = self._queue.get_nowait()
+                except queue.Empty:
+                    break
+                if item is not _STOP and item[1].set_running_or_notify_cancel():
+                    item[1].set_exception(exc)
+            return
+        self._thread = thread
 
     def close(self, timeout_s: float = 30.0) -> None:
         """Write everything queued so far, then stop the thread."""
@@ -107,8 +123,7 @@ class GroupWriter:
                 if self._thread is threading.current_thread():
                     self._thread = None
                     if not self._queue.empty() and not stopping:
-                        self._thread = threading.Thread(target=self._run, name="stratoplan-group-writer", daemon=True)
-                        self._thread.start()
+                        self._start()
 
     def _idle(self) -> bool:
         """Leave only when nothing is queued; a submit that takes the lock after
@@ -120,9 +135,9 @@ class GroupWriter:
             return False
 
     def _write(self, live: list) -> None:
-        """Write claimed (work, future) pairs. One transaction for the batch; if it fails for a reason other than
-        a lost database, one transaction per row, so each row answers for
-        itself. A connection is checked out per batch: the pool's pre-ping
+        """Write claimed (work, future) pairs. One transaction for the batch; if
+        one row is at fault (``_row_fault``), one transaction per row, so each
+        row answers for itself. A connection is checked out per batch: the pool's pre-ping
         then replaces one the database dropped while the writer was idle."""
         if not live:
             return
@@ -132,9 +147,9 @@ class GroupWriter:
                     try:
                         with engine_write_lock(self.engine), conn.begin():
                             values = [work(conn) for work, _ in live]
-                    except Exception as exc:  # noqa: BLE001 - one row's fault: each row on its own below
-                        if _lost(exc):
-                            raise
+                    except Exception as exc:  # noqa: BLE001
+                        if not _row_fault(exc):
+                            raise  # the database's trouble, not a row's: the whole batch hears it
                     else:
                         self.transactions += 1
                         for (_, fut), value in zip(live, values):
@@ -144,10 +159,10 @@ class GroupWriter:
                     try:
                         with engine_write_lock(self.engine), conn.begin():
                             value = work(conn)
-                    except Exception as exc:  # noqa: BLE001 - this row's own fault, told to its waiter
-                        if _lost(exc):
+                    except Exception as exc:  # noqa: BLE001
+                        if not _row_fault(exc):
                             raise
-                        fut.set_exception(exc)
+                        fut.set_exception(exc)  # this row's own fault, told to its waiter
                         continue
                     self.transactions += 1
                     fut.set_result(value)
@@ -157,6 +172,12 @@ class GroupWriter:
                     fut.set_exception(exc)
 
 
-def _lost(exc: BaseException) -> bool:
-    """Whether the connection died (the database is away), as opposed to one row failing."""
-    return isinstance(exc, DBAPIError) and exc.connection_invalidated
+def _row_fault(exc: BaseException) -> bool:
+    """Whether an error is one row's (a broken constraint, a value the
+    database refuses, a bug in its work, a deadlock with another process that
+    a retry resolves) rather than the database's (locked past the busy
+    timeout, gone): only a row's fault is worth retrying the rows one by one,
+    each of which would otherwise wait out the same trouble again."""
+    if isinstance(exc, (IntegrityError, DataError)) or not isinstance(exc, DBAPIError):
+        return True
+    return getattr(exc.orig, "sqlstate", None) in ("40P01", "40001")  # PostgreSQL deadlock, serialisation failure

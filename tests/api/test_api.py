@@ -101,12 +101,57 @@ def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(t
     assert [r.status_code for r in plain] == [202] * 20 and len({r.json()["id"] for r in plain}) == 20
     assert sorted(r.status_code for r in same) == [200] * 9 + [202] and len({r.json()["id"] for r in same}) == 1
     assert [r.status_code for r in own] == [202] * 40 and len({r.json()["id"] for r in own}) == 40
-    app.state.writer.close()
-    assert app.state.writer.transactions <= 20  # 61 jobs: the bursts shared commits
+    app.state.writer.close()  # (that bursts share commits is tested in tests/store/test_writer.py)
     with make_sessionmaker(make_engine(url))() as s:
         from app.store.models import SimulationRow
 
         assert s.query(SimulationRow).count() == 61
+
+
+def test_an_exhausted_connection_pool_never_blocks_the_event_loop(tmp_path):
+    """While every pooled connection is busy (slow requests in the thread
+    pool), a keyed submission waits for one in a worker thread: the loop goes
+    on serving (here /openapi.json), and the submission succeeds once a
+    connection is free."""
+    import asyncio
+    import threading
+
+    import httpx
+
+    url = f"sqlite:///{tmp_path}/api.db"
+    upgrade(url)
+    app = create_app(Settings(database_url=url))
+    engine = app.state.engine
+    held, release = [], threading.Event()
+
+    def hold():
+        held.extend(engine.connect() for _ in range(15))  # pool_size 5 + max_overflow 10
+        release.wait(10)  # a blocked loop never sets it: the test then fails after 10 s
+        for c in held:
+            c.close()
+
+    holder = threading.Thread(target=hold)
+    holder.start()
+    while len(held) < 15:
+        time.sleep(0.01)
+    assert engine.pool.checkedout() == 15
+
+    async def run():
+        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t", timeout=60) as c:
+            t0 = time.monotonic()
+            post = asyncio.ensure_future(c.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200"},
+                                                headers={"Idempotency-Key": "pool"}))
+            await asyncio.sleep(0.2)  # the submission is waiting for a connection
+            docs = await c.get("/openapi.json")
+            served_s = time.monotonic() - t0
+            release.set()
+            return await post, docs, served_s
+
+    post, docs, served_s = asyncio.run(run())
+    holder.join()
+    app.state.writer.close()
+    assert docs.status_code == 200 and served_s < 2.0  # 0.2 s of sleep, then the docs
+    assert post.status_code == 202, post.text
 
 
 def test_bad_input_is_problem_details_naming_the_field(env):

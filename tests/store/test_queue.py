@@ -147,3 +147,27 @@ def test_cancel_takes_the_batch_and_its_chunks_and_a_stalled_batch_is_settled(fa
     assert jobs.work_one(factory, "w3", 60, 3) is None
     with factory() as s:
         assert s.get(SimulationRow, other).status == "succeeded" and queue.stalled_batches(s) == []
+
+
+def test_a_keyed_insert_that_breaks_another_constraint_raises_rather_than_answering_nothing(factory):
+    """With ON CONFLICT the key cannot be what failed: a broken foreign key
+    (a sounding gone since the check) is raised, on both paths, instead of
+    being read as a lost key race with no winner (an AttributeError, a 500)."""
+    import asyncio
+    import dataclasses
+
+    from sqlalchemy.exc import IntegrityError
+
+    from app.store.writer import GroupWriter
+
+    with factory() as s:
+        sub = svc.prepare(s, scenario="weather-balloon-totex-1200", thermal=False, idempotency_key="fk")
+        broken = dataclasses.replace(sub, values={**sub.values, "sounding_id": 424242})
+        with pytest.raises(IntegrityError):
+            svc.enqueue(s, broken)
+        writer = GroupWriter(factory.kw["bind"])
+        with pytest.raises(IntegrityError):
+            asyncio.run(svc.enqueue_grouped(s, broken, writer))
+        writer.close()
+        row, created = svc.enqueue(s, sub)  # the key is still free
+        assert created and row.idempotency_key == "fk"

@@ -7,7 +7,7 @@ import time
 
 import pytest
 from sqlalchemy import Column, Integer, MetaData, String, Table, create_engine, func, insert, select, text
-from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError
+from sqlalchemy.exc import IntegrityError, OperationalError
 
 from app.store.writer import GroupWriter
 
@@ -47,16 +47,22 @@ def test_a_burst_shares_one_transaction_and_every_insert_lands_once(engine):
     writer.close()
 
 
-def _bad_sql(conn):
-    conn.execute(text("SELECT * FROM no_such_table"))
+class _Orig(Exception):
+    def __init__(self, sqlstate=None):
+        super().__init__(f"sqlstate {sqlstate}")
+        self.sqlstate = sqlstate
+
+
+def _deadlock(conn):
+    raise OperationalError("INSERT ...", {}, _Orig("40P01"))  # what psycopg raises for a PostgreSQL deadlock
 
 
 def _raises(conn):
     raise ValueError("a bug in one row's work")
 
 
-@pytest.mark.parametrize("bad, error", [(_put("taken"), IntegrityError), (_bad_sql, DBAPIError), (_raises, ValueError)],
-                         ids=["constraint", "sql-error", "exception"])
+@pytest.mark.parametrize("bad, error", [(_put("taken"), IntegrityError), (_deadlock, OperationalError), (_raises, ValueError)],
+                         ids=["constraint", "deadlock", "exception"])
 def test_a_row_that_fails_fails_alone_and_the_rows_beside_it_land(engine, bad, error):
     writer = GroupWriter(engine)
     writer.submit(_put("taken")).result(timeout=30)
@@ -70,6 +76,52 @@ def test_a_row_that_fails_fails_alone_and_the_rows_beside_it_land(engine, bad, e
     assert all(futures[k].result(timeout=30) for k in "abcd")
     assert _keys(engine) == ["a", "b", "c", "d", "hold", "taken"]
     writer.close()
+
+
+def test_the_databases_own_trouble_fails_the_batch_once_not_row_by_row(engine):
+    """"database is locked" after the busy timeout is no row's fault: retrying
+    each row would wait the timeout out once per row."""
+    writer = GroupWriter(engine)
+    calls = []
+
+    def locked(conn):
+        calls.append("locked")
+        raise OperationalError("INSERT ...", {}, _Orig(None))
+
+    def counted(key):
+        work = _put(key)
+
+        def run(conn):
+            calls.append(key)
+            return work(conn)
+
+        return run
+
+    hold = writer.submit(_put("hold", pause_s=0.3))
+    futures = [writer.submit(counted("a")), writer.submit(locked), writer.submit(counted("b"))]
+    hold.result(timeout=30)
+    for f in futures:
+        with pytest.raises(OperationalError):
+            f.result(timeout=30)
+    assert calls == ["a", "locked"]  # tried once, in the batch; "b" never reached
+    assert _keys(engine) == ["hold"]
+    writer.close()
+
+
+def test_a_thread_that_cannot_start_fails_its_submission_instead_of_hanging(engine, monkeypatch):
+    writer = GroupWriter(engine)
+
+    def no_thread(self):
+        raise RuntimeError("can't start new thread")
+
+    monkeypatch.setattr(threading.Thread, "start", no_thread)
+    with pytest.raises(RuntimeError, match="start new thread"):
+        writer.submit(_put("x")).result(timeout=5)
+    assert not writer.running
+    monkeypatch.undo()
+    assert writer.submit(_put("y")).result(timeout=30)
+    writer.close()
+    assert _keys(engine) == ["y"]
 
 
 def test_a_writer_whose_write_breaks_still_answers_and_serves_the_next(engine, monkeypatch):
