@@ -77,6 +77,13 @@ def get(session: Session, model, ident):
     return row
 
 
+def require(session: Session, model, ident) -> None:
+    """Raise NotFound unless the row exists; reads its id only (a sounding's
+    row holds its levels, tens of kB a submission has no use for)."""
+    if session.execute(select(model.id).where(model.id == ident)).first() is None:
+        raise NotFound(f"{model.__tablename__[:-1]} {ident} not found")
+
+
 def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
     row = PlanRow(name=plan.name, body=json.loads(plan.model_dump_json()))
     session.add(row)
@@ -135,7 +142,7 @@ def prepare(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | 
             return existing
     body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
-        get(session, SoundingRow, sounding_id)
+        require(session, SoundingRow, sounding_id)
     plan_thermal = check_buildable(body)  # fail now, with the field, not later in the worker
     values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key,
               "thermal": plan_thermal if thermal is None else thermal}
@@ -176,7 +183,7 @@ def prepare_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan 
             raise PlanError("parameters", "a study needs parameters and metrics, or a preset")
         body = resolve_plan_json(session, plan, plan_id, scenario)
     if sounding_id is not None:
-        get(session, SoundingRow, sounding_id)
+        require(session, SoundingRow, sounding_id)
     base = LaunchPlan.model_validate_json(body)
     St.context(base, spec)  # builds the base system (PlanError naming the field) and checks every path
     plan_thermal = base.options.thermal
@@ -253,20 +260,12 @@ def enqueue(session: Session, sub: Submission | SimulationRow) -> tuple[Simulati
     return _stored(session, values, new_id)
 
 
-def reads_database(*, plan_id: int | None = None, sounding_id: int | None = None, idempotency_key: str | None = None,
-                   **_request) -> bool:
-    """Whether ``prepare`` reads stored rows for this request: an async
-    caller then runs it in a worker thread, because waiting for a pooled
-    connection must never block the event loop."""
-    return plan_id is not None or sounding_id is not None or idempotency_key is not None
-
-
 async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
                           writer: GroupWriter) -> tuple[SimulationRow, bool]:
     """``enqueue`` through a group-commit writer (the API's path): the insert
     shares a transaction, and its fsync, with the submissions that arrived
-    beside it, and the event loop serves others while it commits. Reads
-    (a taken key's first job) run in a worker thread."""
+    beside it, and the event loop serves others while it commits. The
+    session holds no connection while it waits."""
     if isinstance(sub, SimulationRow):
         return sub, False
     session.close()  # hand back the connection prepare's reads took: none is held while waiting
@@ -274,9 +273,7 @@ async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
     try:
         new_id = await asyncio.wrap_future(writer.submit(functools.partial(_insert, values=values, chunks=sub.chunks)))
     except IntegrityError as exc:
-        return await asyncio.to_thread(_stored, session, values, None, exc)
-    if new_id is None:
-        return await asyncio.to_thread(_stored, session, values, None)
+        return _stored(session, values, None, exc)
     return _stored(session, values, new_id)
 
 

@@ -109,10 +109,10 @@ def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(t
 
 
 def test_an_exhausted_connection_pool_never_blocks_the_event_loop(tmp_path):
-    """While every pooled connection is busy (slow requests in the thread
-    pool), a keyed submission waits for one in a worker thread: the loop goes
-    on serving (here /openapi.json), and the submission succeeds once a
-    connection is free."""
+    """While every connection of the main pool is busy (slow requests in the
+    thread pool), a keyed submission reads through the loop's own engine and
+    its insert waits in the writer thread: the loop goes on serving (here
+    /openapi.json), and the submission succeeds once a connection is free."""
     import asyncio
     import threading
 
