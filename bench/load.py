@@ -2,8 +2,9 @@
 
 Starts uvicorn and one worker on a temporary SQLite file, measures one
 end-to-end prediction with an idle worker, then submits 1000 simulations
-from 20 concurrent httpx clients (twice: sync clients on threads, then async
-clients) and checks that every job is stored.
+from 20 concurrent httpx clients (three times: sync clients on threads,
+async clients, sync clients again with a stored sounding in each request)
+and checks that every job is stored.
 Prints JSON lines {"name": ..., "value": ...}.
 """
 
@@ -27,6 +28,7 @@ import httpx
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from app.api.main import _EXAMPLE_SOUNDING  # noqa: E402
 from app.store.migrate import upgrade  # noqa: E402
 
 N_JOBS, N_CLIENTS = 1000, 20
@@ -49,7 +51,7 @@ def _trace(t0: float, ms: float) -> None:
         print(f"{t0:.4f} {ms:.1f}", file=sys.stderr)
 
 
-def _flood_threads(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[list[float], float]:
+def _flood_threads(base: str, n_clients: int, n_jobs: int, body: dict, barrier=None) -> tuple[list[float], float]:
     """``n_clients`` concurrent clients (an ``httpx.Client`` on a thread each,
     its own connection) posting ``n_jobs`` in all, back to back; (latencies
     [ms], the clients' CPU seconds from the start signal on)."""
@@ -58,7 +60,7 @@ def _flood_threads(base: str, n_clients: int, n_jobs: int, barrier=None) -> tupl
     def client(c: httpx.Client):
         for _ in range(n_jobs // n_clients):
             t0 = time.perf_counter()
-            r = c.post("/v1/simulations", json=BODY)
+            r = c.post("/v1/simulations", json=body)
             latencies.append((time.perf_counter() - t0) * 1000)  # list.append is atomic
             assert r.status_code == 202, r.text
             _trace(t0, latencies[-1])
@@ -83,14 +85,14 @@ def _flood_threads(base: str, n_clients: int, n_jobs: int, barrier=None) -> tupl
             c.close()
 
 
-async def _flood_async(base: str, n_clients: int, n_jobs: int, barrier=None) -> tuple[list[float], float]:
+async def _flood_async(base: str, n_clients: int, n_jobs: int, body: dict, barrier=None) -> tuple[list[float], float]:
     """As ``_flood_threads`` with ``httpx.AsyncClient``s as tasks on one event loop."""
     latencies = []
 
     async def client(c: httpx.AsyncClient):
         for _ in range(n_jobs // n_clients):
             t0 = time.perf_counter()
-            r = await c.post("/v1/simulations", json=BODY)
+            r = await c.post("/v1/simulations", json=body)
             latencies.append((time.perf_counter() - t0) * 1000)
             assert r.status_code == 202, r.text
             _trace(t0, latencies[-1])
@@ -109,14 +111,14 @@ async def _flood_async(base: str, n_clients: int, n_jobs: int, barrier=None) -> 
             await c.aclose()
 
 
-def _client_process(base, n_clients, n_jobs, barrier, out, mode):
+def _client_process(base, n_clients, n_jobs, barrier, out, mode, body):
     if mode == "async":
-        out.put(asyncio.run(_flood_async(base, n_clients, n_jobs, barrier)))
+        out.put(asyncio.run(_flood_async(base, n_clients, n_jobs, body, barrier)))
     else:
-        out.put(_flood_threads(base, n_clients, n_jobs, barrier))
+        out.put(_flood_threads(base, n_clients, n_jobs, body, barrier))
 
 
-def flood(base: str, mode: str = "threads") -> tuple[list[float], float, float]:
+def flood(base: str, mode: str = "threads", body: dict = BODY) -> tuple[list[float], float, float]:
     """N_CLIENTS clients in CLIENT_PROCESSES processes (one Python process
     cannot drive 20 clients without its own CPU queue landing in the measured
     latency). ``mode``: "threads" (httpx.Client, 0.9 ms of client CPU per
@@ -129,7 +131,7 @@ def flood(base: str, mode: str = "threads") -> tuple[list[float], float, float]:
     ctx = mp.get_context("spawn")
     barrier, out = ctx.Barrier(CLIENT_PROCESSES + 1), ctx.Queue()
     procs = [ctx.Process(target=_client_process, args=(base, N_CLIENTS // CLIENT_PROCESSES, N_JOBS // CLIENT_PROCESSES,
-                                                        barrier, out, mode)) for _ in range(CLIENT_PROCESSES)]
+                                                        barrier, out, mode, body)) for _ in range(CLIENT_PROCESSES)]
     for p in procs:
         p.start()
     barrier.wait()
@@ -174,9 +176,15 @@ def main():
         # The figures are for httpx.Client clients on threads; the same flood
         # from httpx.AsyncClient clients, which cost the shared cores twice the
         # CPU per request, is reported beside them (names ending _async_clients).
-        for mode, suffix in (("threads", ""), ("async", "_async_clients")):
+        # Last, the threaded flood with a stored sounding in each request (the
+        # shape launch-day tooling sends; names ending _with_sounding).
+        with httpx.Client(base_url=base, timeout=30) as c:
+            sounding_id = c.post("/v1/soundings", content=_EXAMPLE_SOUNDING, headers={"content-type": "text/csv"}).json()["id"]
+        floods = (("threads", "", BODY), ("async", "_async_clients", BODY),
+                  ("threads", "_with_sounding", {**BODY, "sounding_id": sounding_id}))
+        for mode, suffix, body in floods:
             api_cpu0 = _cpu_s(api.pid)
-            latencies, client_cpu, wall = flood(base, mode)
+            latencies, client_cpu, wall = flood(base, mode, body)
             latencies.sort()
             for name, value in (("submit_cpu_ms_per_request_api", (_cpu_s(api.pid) - api_cpu0) / N_JOBS * 1000),
                                 ("submit_cpu_ms_per_request_clients", client_cpu / N_JOBS * 1000),
@@ -186,7 +194,7 @@ def main():
                 print(json.dumps({"name": name + suffix, "value": round(value, 2 if "cpu" in name else 1)}))
         with httpx.Client(base_url=base, timeout=30) as c:
             queued = c.get("/health").json()["queued"]
-        print(json.dumps({"name": "jobs_lost", "value": 2 * N_JOBS - queued}))
+        print(json.dumps({"name": "jobs_lost", "value": len(floods) * N_JOBS - queued}))
     finally:
         for p in (api, worker):
             if p.poll() is None:
