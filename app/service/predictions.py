@@ -77,14 +77,6 @@ def get(session: Session, model, ident):
     return row
 
 
-def require(session: Session, model, ident) -> None:
-    """Raise NotFound unless the row exists; reads its id only (a sounding's
-    row holds its levels, tens of kB a submission has no use for)."""
-    table = model.__table__  # Core, not an ORM query: a third cheaper
-    if session.connection().execute(select(table.c.id).where(table.c.id == ident)).first() is None:
-        raise NotFound(f"{model.__tablename__[:-1]} {ident} not found")
-
-
 def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
     row = PlanRow(name=plan.name, body=json.loads(plan.model_dump_json()))
     session.add(row)
@@ -142,8 +134,8 @@ def prepare(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | 
         if existing is not None:
             return existing
     body = resolve_plan_json(session, plan, plan_id, scenario)
-    if sounding_id is not None:
-        require(session, SoundingRow, sounding_id)
+    # A sounding_id with no sounding is found by the insert's foreign key
+    # (see _stored): reading the row first cost a third of a submission's CPU.
     plan_thermal = check_buildable(body)  # fail now, with the field, not later in the worker
     values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key,
               "thermal": plan_thermal if thermal is None else thermal}
@@ -183,8 +175,6 @@ def prepare_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan 
         if spec is None:
             raise PlanError("parameters", "a study needs parameters and metrics, or a preset")
         body = resolve_plan_json(session, plan, plan_id, scenario)
-    if sounding_id is not None:
-        require(session, SoundingRow, sounding_id)
     base = LaunchPlan.model_validate_json(body)
     St.context(base, spec)  # builds the base system (PlanError naming the field) and checks every path
     plan_thermal = base.options.thermal
@@ -232,9 +222,11 @@ def _stored(session: Session, values: dict, new_id: int | None,
             error: IntegrityError | None = None) -> tuple[SimulationRow, bool]:
     """(row, created) once the insert is done. ``new_id`` None: the job's
     Idempotency-Key was taken by a concurrent request, whose job is the
-    answer (committed by now). ``error``: the IntegrityError that said so
-    where the dialect has no ON CONFLICT; raised again when no job holds the
-    key, because then another constraint failed."""
+    answer (committed by now). ``error``: the IntegrityError of a failed
+    insert: its sounding_id names no sounding (NotFound), or, where the
+    dialect has no ON CONFLICT, its key was taken; raised again otherwise."""
+    if error is not None and values["sounding_id"] is not None and session.get(SoundingRow, values["sounding_id"]) is None:
+        raise NotFound(f"sounding {values['sounding_id']} not found")
     if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
         row = _by_key(session, values["idempotency_key"], kinds) if values["idempotency_key"] else None

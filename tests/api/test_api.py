@@ -216,8 +216,13 @@ def test_malformed_json_and_missing_fields_are_4xx_problems(env):
     assert r.status_code == 422 and r.headers["content-type"].startswith("application/problem+json")
     r = client.post("/v1/simulations", json={})
     assert r.status_code == 422 and "exactly one of plan, plan_id, scenario" in r.json()["detail"]
-    r = client.post("/v1/simulations", json={"scenario": "nasa-reference-zpb", "sounding_id": 12345})
-    assert r.status_code == 404
+    # A sounding that does not exist is found by the insert's foreign key: still a 404 naming it, for a
+    # flight, an ensemble and a study.
+    for route, body in (("/v1/simulations", {}), ("/v1/simulations", {"ensemble": {"members": 10}}),
+                        ("/v1/studies", {"preset": "paper-fig23-payload-helium"})):
+        r = client.post(route, json={**({"scenario": "nasa-reference-zpb"} if "preset" not in body else {}),
+                                     "sounding_id": 12345, **body})
+        assert r.status_code == 404 and "sounding 12345 not found" in r.json()["detail"], r.text
     r = client.post("/v1/soundings", content=bytes(range(256)) * 100)
     assert r.status_code == 422 and "binary" in r.json()["detail"]
 

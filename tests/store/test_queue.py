@@ -149,10 +149,12 @@ def test_cancel_takes_the_batch_and_its_chunks_and_a_stalled_batch_is_settled(fa
         assert s.get(SimulationRow, other).status == "succeeded" and queue.stalled_batches(s) == []
 
 
-def test_a_keyed_insert_that_breaks_another_constraint_raises_rather_than_answering_nothing(factory):
-    """With ON CONFLICT the key cannot be what failed: a broken foreign key
-    (a sounding gone since the check) is raised, on both paths, instead of
-    being read as a lost key race with no winner (an AttributeError, a 500)."""
+@pytest.mark.parametrize("column, error", [("sounding_id", svc.NotFound), ("parent_id", "IntegrityError")])
+def test_an_insert_that_breaks_a_foreign_key_is_a_404_or_raised_never_a_lost_key_race(factory, column, error):
+    """A sounding_id naming no sounding is found by the insert's foreign key
+    and answered 404 (NotFound), on both paths; with ON CONFLICT a taken key
+    cannot be what failed, so any other broken constraint is raised instead
+    of being read as a key race with no winner (an AttributeError, a 500)."""
     import asyncio
     import dataclasses
 
@@ -160,13 +162,14 @@ def test_a_keyed_insert_that_breaks_another_constraint_raises_rather_than_answer
 
     from app.store.writer import GroupWriter
 
+    error = IntegrityError if error == "IntegrityError" else error
     with factory() as s:
         sub = svc.prepare(s, scenario="weather-balloon-totex-1200", thermal=False, idempotency_key="fk")
-        broken = dataclasses.replace(sub, values={**sub.values, "sounding_id": 424242})
-        with pytest.raises(IntegrityError):
+        broken = dataclasses.replace(sub, values={**sub.values, column: 424242})
+        with pytest.raises(error):
             svc.enqueue(s, broken)
         writer = GroupWriter(factory.kw["bind"])
-        with pytest.raises(IntegrityError):
+        with pytest.raises(error):
             asyncio.run(svc.enqueue_grouped(s, broken, writer))
         writer.close()
         row, created = svc.enqueue(s, sub)  # the key is still free
