@@ -7,6 +7,7 @@ Run with ``make run`` (API and a worker) or ``uvicorn app.api.main:app``.
 
 import asyncio
 import contextlib
+import functools
 import gc
 import json
 from datetime import datetime, timedelta, timezone
@@ -230,12 +231,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     engine = make_engine(settings.database_url)
     require_current(engine)
     factory = make_sessionmaker(engine)
-    # The event loop's own reads (POST /v1/simulations) use an engine of their
-    # own: the loop holds at most one of its connections at a time (never
-    # across an await), so checking one out never waits, however busy the
-    # thread pool keeps the main engine's connections. A worker thread per
-    # read would do it too, at 1.3 ms of CPU per submission under load.
-    loop_factory = make_sessionmaker(make_engine(settings.database_url))
+    # POST /v1/simulations reads (a key, a plan_id, a sounding) through an
+    # engine of its own. On SQLite it reads on the event loop: WAL readers
+    # never wait for a lock, and the loop holds at most one of this engine's
+    # connections at a time (never across an await), so a checkout never
+    # waits either, however busy the thread pool keeps the main engine. A
+    # worker thread per read cost 1.3 ms of CPU per submission under load.
+    # On PostgreSQL a read can wait for a lock (a migration, LOCK TABLE), so
+    # the route's reads go to worker threads there.
+    loop_engine = make_engine(settings.database_url)
+    loop_factory = make_sessionmaker(loop_engine)
+    read = svc.read_in_place if loop_engine.dialect.name == "sqlite" else asyncio.to_thread
     writer = GroupWriter(engine)
 
     @contextlib.asynccontextmanager
@@ -250,6 +256,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             await asyncio.to_thread(writer.close)  # every accepted submission is written before the process exits
+            engine.dispose()
+            loop_engine.dispose()
             gc.unfreeze()  # an app started and stopped in a longer process (tests) can be collected again
 
     app = FastAPI(title="stratoplan", version="0.1.0", lifespan=lifespan,
@@ -257,6 +265,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.engine = engine
     app.state.writer = writer
+    app.state.loop_engine = loop_engine
 
     async def db():
         # async so FastAPI does not hop to the thread pool twice per request; a
@@ -315,14 +324,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # On the event loop, not the thread pool: the checks are cached and
         # cheap, and the insert goes to the group-commit writer, which shares
         # one transaction (one fsync) among the submissions arriving together.
-        # Its reads (a key, a plan_id, a sounding) use loop_factory's engine.
+        # Its reads go through loop_engine, run by ``read`` (see create_app).
         with loop_factory() as session:
-            sub = svc.prepare(session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
-                              sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key,
-                              ensemble=body.ensemble)
-            row, created = await svc.enqueue_grouped(session, sub, writer)
-            return JSONResponse(_simulation_json(row, None if created else session.get(ResultRow, row.id)),
-                                status_code=202 if created else 200, headers={"Location": f"/v1/simulations/{row.id}"})
+            sub = await read(functools.partial(svc.prepare, session, plan=body.plan, plan_id=body.plan_id,
+                                               scenario=body.scenario, sounding_id=body.sounding_id, thermal=body.thermal,
+                                               idempotency_key=idempotency_key, ensemble=body.ensemble))
+            row, created = await svc.enqueue_grouped(session, sub, writer, read)
+            result = None if created else await read(session.get, ResultRow, row.id)
+            return JSONResponse(_simulation_json(row, result), status_code=202 if created else 200,
+                                headers={"Location": f"/v1/simulations/{row.id}"})
 
     @v1.post("/soundings", status_code=201, summary="Store a sounding file as it comes", openapi_extra=SOUNDING_BODY)
     async def post_sounding(request: Request, session: DB, format: str | None = Query(None, description="Format; detected if omitted")):

@@ -8,11 +8,13 @@ import functools
 import io
 import json
 import math
+import weakref
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 from sqlalchemy import Connection, insert, select
+from sqlalchemy.engine import Engine
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.exc import IntegrityError
@@ -77,6 +79,24 @@ def get(session: Session, model, ident):
     return row
 
 
+# Sounding ids known to exist, per engine. No route deletes a sounding, so
+# each is read once per process: the read cost a third of a submission's CPU
+# under load. The insert's foreign key stays the backstop (see _stored).
+_SOUNDINGS_SEEN: "weakref.WeakKeyDictionary[Engine, set[int]]" = weakref.WeakKeyDictionary()
+
+
+def _check_sounding(session: Session, sounding_id: int) -> None:
+    """NotFound unless the sounding exists (a missing one is read each time,
+    so it never reaches the group writer, where it would split a batch)."""
+    seen = _SOUNDINGS_SEEN.setdefault(session.get_bind(), set())
+    if sounding_id in seen:
+        return
+    table = SoundingRow.__table__
+    if session.connection().execute(select(table.c.id).where(table.c.id == sounding_id)).first() is None:
+        raise NotFound(f"sounding {sounding_id} not found")
+    seen.add(sounding_id)
+
+
 def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
     row = PlanRow(name=plan.name, body=json.loads(plan.model_dump_json()))
     session.add(row)
@@ -134,8 +154,8 @@ def prepare(session: Session, *, plan: LaunchPlan | None = None, plan_id: int | 
         if existing is not None:
             return existing
     body = resolve_plan_json(session, plan, plan_id, scenario)
-    # A sounding_id with no sounding is found by the insert's foreign key
-    # (see _stored): reading the row first cost a third of a submission's CPU.
+    if sounding_id is not None:
+        _check_sounding(session, sounding_id)
     plan_thermal = check_buildable(body)  # fail now, with the field, not later in the worker
     values = {"plan": RawJSON(body), "sounding_id": sounding_id, "idempotency_key": idempotency_key,
               "thermal": plan_thermal if thermal is None else thermal}
@@ -175,6 +195,8 @@ def prepare_study(session: Session, spec: StudySpec | None, *, plan: LaunchPlan 
         if spec is None:
             raise PlanError("parameters", "a study needs parameters and metrics, or a preset")
         body = resolve_plan_json(session, plan, plan_id, scenario)
+    if sounding_id is not None:
+        _check_sounding(session, sounding_id)
     base = LaunchPlan.model_validate_json(body)
     St.context(base, spec)  # builds the base system (PlanError naming the field) and checks every path
     plan_thermal = base.options.thermal
@@ -253,12 +275,19 @@ def enqueue(session: Session, sub: Submission | SimulationRow) -> tuple[Simulati
     return _stored(session, values, new_id)
 
 
-async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
-                          writer: GroupWriter) -> tuple[SimulationRow, bool]:
+async def read_in_place(fn, *args):
+    """Run a read where we are (``enqueue_grouped``'s default ``read``)."""
+    return fn(*args)
+
+
+async def enqueue_grouped(session: Session, sub: Submission | SimulationRow, writer: GroupWriter,
+                          read=read_in_place) -> tuple[SimulationRow, bool]:
     """``enqueue`` through a group-commit writer (the API's path): the insert
     shares a transaction, and its fsync, with the submissions that arrived
     beside it, and the event loop serves others while it commits. The
-    session holds no connection while it waits."""
+    session holds no connection while it waits. ``read(fn, *args)`` runs
+    the reads after a failed insert (``asyncio.to_thread`` where a read may
+    wait for a lock); by default they run in place."""
     if isinstance(sub, SimulationRow):
         return sub, False
     session.close()  # hand back the connection prepare's reads took: none is held while waiting
@@ -266,7 +295,9 @@ async def enqueue_grouped(session: Session, sub: Submission | SimulationRow,
     try:
         new_id = await asyncio.wrap_future(writer.submit(functools.partial(_insert, values=values, chunks=sub.chunks)))
     except IntegrityError as exc:
-        return _stored(session, values, None, exc)
+        return await read(_stored, session, values, None, exc)
+    if new_id is None:
+        return await read(_stored, session, values, None)
     return _stored(session, values, new_id)
 
 

@@ -174,3 +174,57 @@ def test_an_insert_that_breaks_a_foreign_key_is_a_404_or_raised_never_a_lost_key
         writer.close()
         row, created = svc.enqueue(s, sub)  # the key is still free
         assert created and row.idempotency_key == "fk"
+
+
+def test_the_api_submit_path_on_each_database_never_blocks_the_loop_on_a_lock(factory):
+    """POST /v1/simulations on SQLite and PostgreSQL: a repeated key gives the
+    first job (200), a missing sounding a 404; and on PostgreSQL, while a
+    lock holds the jobs table (a migration, LOCK TABLE), a keyed submission
+    waits in a worker thread, not on the event loop, which goes on serving."""
+    import asyncio
+
+    import httpx
+    from sqlalchemy import text
+
+    from app.api.main import create_app
+    from app.settings import Settings
+
+    engine = factory.kw["bind"]
+    app = create_app(Settings(database_url=engine.url.render_as_string(hide_password=False)))
+    body = {"scenario": "weather-balloon-totex-1200", "thermal": False}
+
+    async def run():
+        async with httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://t", timeout=60) as c:
+            first = await c.post("/v1/simulations", json=body, headers={"Idempotency-Key": "k"})
+            again = await c.post("/v1/simulations", json=body, headers={"Idempotency-Key": "k"})
+            missing = await c.post("/v1/simulations", json={**body, "sounding_id": 424242})
+            served_s = None
+            if engine.dialect.name == "postgresql":
+                locked, release = threading.Event(), threading.Event()
+
+                def hold():
+                    with engine.connect() as lock:
+                        lock.execute(text("LOCK TABLE simulations IN ACCESS EXCLUSIVE MODE"))
+                        locked.set()
+                        release.wait(10)  # a blocked loop never sets it: the test then fails after 10 s
+                        lock.rollback()
+
+                holder = threading.Thread(target=hold)
+                holder.start()
+                locked.wait(10)
+                t0 = time.monotonic()
+                post = asyncio.ensure_future(c.post("/v1/simulations", json=body, headers={"Idempotency-Key": "k2"}))
+                await asyncio.sleep(0.3)
+                await c.get("/openapi.json")
+                served_s = time.monotonic() - t0
+                release.set()
+                assert (await post).status_code == 202
+                holder.join()
+            return first, again, missing, served_s
+
+    first, again, missing, served_s = asyncio.run(run())
+    app.state.writer.close()
+    assert first.status_code == 202 and again.status_code == 200 and again.json()["id"] == first.json()["id"]
+    assert missing.status_code == 404 and "sounding 424242 not found" in missing.json()["detail"]
+    if served_s is not None:
+        assert served_s < 2.0  # 0.3 s of sleep, then the docs
