@@ -154,6 +154,29 @@ def test_an_exhausted_connection_pool_never_blocks_the_event_loop(tmp_path):
     assert post.status_code == 202, post.text
 
 
+def test_startup_warms_the_plan_check_and_freezes_the_collector_until_shutdown(tmp_path):
+    """The lifespan checks one plan (numba's type system loads then, not in a
+    user's request) and hides the long-lived objects from the garbage
+    collector (a full collection of them paused every request ~120 ms); at
+    shutdown it writes what is queued and undoes the freeze."""
+    import gc
+
+    from app.service import predictions as svc
+
+    url = f"sqlite:///{tmp_path}/api.db"
+    upgrade(url)
+    svc.check_buildable.cache_clear()
+    with TestClient(create_app(Settings(database_url=url))) as client:
+        assert svc.check_buildable.cache_info().currsize >= 1
+        assert gc.get_freeze_count() > 10_000
+        assert client.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200"}).status_code == 202
+    assert gc.get_freeze_count() == 0
+    with make_sessionmaker(make_engine(url))() as s:
+        from app.store.models import SimulationRow
+
+        assert s.query(SimulationRow).count() == 1
+
+
 def test_bad_input_is_problem_details_naming_the_field(env):
     client, _ = env
     plan = client.get("/v1/scenarios/weather-balloon-totex-1200").json()
