@@ -7,7 +7,6 @@ Run with ``make run`` (API and a worker) or ``uvicorn app.api.main:app``.
 
 import asyncio
 import contextlib
-import functools
 import gc
 import json
 from datetime import datetime, timedelta, timezone
@@ -326,9 +325,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # one transaction (one fsync) among the submissions arriving together.
         # Its reads go through loop_engine, run by ``read`` (see create_app).
         with loop_factory() as session:
-            sub = await read(functools.partial(svc.prepare, session, plan=body.plan, plan_id=body.plan_id,
-                                               scenario=body.scenario, sounding_id=body.sounding_id, thermal=body.thermal,
-                                               idempotency_key=idempotency_key, ensemble=body.ensemble))
+            sub = await read(svc.prepare, session, plan=body.plan, plan_id=body.plan_id, scenario=body.scenario,
+                             sounding_id=body.sounding_id, thermal=body.thermal, idempotency_key=idempotency_key,
+                             ensemble=body.ensemble)
             row, created = await svc.enqueue_grouped(session, sub, writer, read)
             result = None if created else await read(session.get, ResultRow, row.id)
             return JSONResponse(_simulation_json(row, result), status_code=202 if created else 200,

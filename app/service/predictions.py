@@ -91,10 +91,15 @@ def _check_sounding(session: Session, sounding_id: int) -> None:
     seen = _SOUNDINGS_SEEN.setdefault(session.get_bind(), set())
     if sounding_id in seen:
         return
-    table = SoundingRow.__table__
-    if session.connection().execute(select(table.c.id).where(table.c.id == sounding_id)).first() is None:
+    if not _sounding_exists(session, sounding_id):
         raise NotFound(f"sounding {sounding_id} not found")
     seen.add(sounding_id)
+
+
+def _sounding_exists(session: Session, sounding_id: int) -> bool:
+    """By its id alone (the row holds the levels, tens of kB), as Core."""
+    table = SoundingRow.__table__
+    return session.connection().execute(select(table.c.id).where(table.c.id == sounding_id)).first() is not None
 
 
 def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
@@ -247,7 +252,7 @@ def _stored(session: Session, values: dict, new_id: int | None,
     answer (committed by now). ``error``: the IntegrityError of a failed
     insert: its sounding_id names no sounding (NotFound), or, where the
     dialect has no ON CONFLICT, its key was taken; raised again otherwise."""
-    if error is not None and values["sounding_id"] is not None and session.get(SoundingRow, values["sounding_id"]) is None:
+    if error is not None and values["sounding_id"] is not None and not _sounding_exists(session, values["sounding_id"]):
         raise NotFound(f"sounding {values['sounding_id']} not found")
     if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
@@ -275,9 +280,10 @@ def enqueue(session: Session, sub: Submission | SimulationRow) -> tuple[Simulati
     return _stored(session, values, new_id)
 
 
-async def read_in_place(fn, *args):
-    """Run a read where we are (``enqueue_grouped``'s default ``read``)."""
-    return fn(*args)
+async def read_in_place(fn, *args, **kwargs):
+    """Run a read where we are (``enqueue_grouped``'s default ``read``; the
+    other is ``asyncio.to_thread``, which takes the same arguments)."""
+    return fn(*args, **kwargs)
 
 
 async def enqueue_grouped(session: Session, sub: Submission | SimulationRow, writer: GroupWriter,

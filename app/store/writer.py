@@ -114,7 +114,7 @@ class GroupWriter:
                 live = [(work, fut) for work, fut in batch if fut.set_running_or_notify_cancel()]
                 try:
                     self._write(live)
-                except BaseException as exc:  # noqa: BLE001 - never leave a waiter hanging
+                except BaseException as exc:  # noqa: BLE001 - the database is away (or a bug): no waiter is left hanging
                     for _, fut in live:
                         if not fut.done():
                             fut.set_exception(exc)
@@ -137,39 +137,36 @@ class GroupWriter:
     def _write(self, live: list) -> None:
         """Write claimed (work, future) pairs. One transaction for the batch; if
         one row is at fault (``_row_fault``), one transaction per row, so each
-        row answers for itself. A connection is checked out per batch: the pool's pre-ping
-        then replaces one the database dropped while the writer was idle."""
+        row answers for itself. A connection is checked out per batch: the
+        pool's pre-ping then replaces one the database dropped while idle.
+        An error that is not a row's (the database away or locked) is raised:
+        ``_run`` tells it to every waiter left."""
         if not live:
             return
-        try:
-            with self.engine.connect() as conn:
-                if len(live) > 1:
-                    try:
-                        with engine_write_lock(self.engine), conn.begin():
-                            values = [work(conn) for work, _ in live]
-                    except Exception as exc:  # noqa: BLE001
-                        if not _row_fault(exc):
-                            raise  # the database's trouble, not a row's: the whole batch hears it
-                    else:
-                        self.transactions += 1
-                        for (_, fut), value in zip(live, values):
-                            fut.set_result(value)
-                        return
-                for work, fut in live:
-                    try:
-                        with engine_write_lock(self.engine), conn.begin():
-                            value = work(conn)
-                    except Exception as exc:  # noqa: BLE001
-                        if not _row_fault(exc):
-                            raise
-                        fut.set_exception(exc)  # this row's own fault, told to its waiter
-                        continue
+        with self.engine.connect() as conn:
+            if len(live) > 1:
+                try:
+                    with engine_write_lock(self.engine), conn.begin():
+                        values = [work(conn) for work, _ in live]
+                except Exception as exc:  # noqa: BLE001
+                    if not _row_fault(exc):
+                        raise  # the database's trouble, not a row's: the whole batch hears it
+                else:
                     self.transactions += 1
-                    fut.set_result(value)
-        except BaseException as exc:  # noqa: BLE001 - the database is away: each waiter left hears why
-            for _, fut in live:
-                if not fut.done():
-                    fut.set_exception(exc)
+                    for (_, fut), value in zip(live, values):
+                        fut.set_result(value)
+                    return
+            for work, fut in live:
+                try:
+                    with engine_write_lock(self.engine), conn.begin():
+                        value = work(conn)
+                except Exception as exc:  # noqa: BLE001
+                    if not _row_fault(exc):
+                        raise
+                    fut.set_exception(exc)  # this row's own fault, told to its waiter
+                    continue
+                self.transactions += 1
+                fut.set_result(value)
 
 
 def _row_fault(exc: BaseException) -> bool:
