@@ -86,8 +86,16 @@ class Conflict(StratoplanError):
     """The resource is not in a state that has this (e.g. no result yet)."""
 
 
+class Gone(StratoplanError):
+    """The record's result was deleted by the retention policy."""
+
+
 class IdempotencyConflict(Conflict):
     """An Idempotency-Key reused for a request of another kind."""
+
+
+class IdempotencyInFlight(Conflict):
+    """An Idempotency-Key whose first request is still being processed."""
 
 
 class IdempotencyMismatch(InputError):
@@ -128,31 +136,44 @@ class ErrorInfo:
         Problem-details title.
     exit_code : int
         Exit code of the CLI.
+    code : str
+        A stable machine-readable name: the problem document's ``code`` and a
+        failed job's ``error_code``.
     """
 
     status: int
     title: str
     exit_code: int
+    code: str
 
 
 #: Most specific first: :func:`error_info` walks an error's MRO and takes the
 #: first class listed here.
 ERROR_TABLE: dict[type[StratoplanError], ErrorInfo] = {
-    PlanError: ErrorInfo(422, "Invalid plan", EXIT_USER_ERROR),
-    IdempotencyMismatch: ErrorInfo(422, "Idempotency-Key reused", EXIT_USER_ERROR),
-    SoundingError: ErrorInfo(422, "Unreadable sounding", EXIT_USER_ERROR),
-    ScenarioNotFound: ErrorInfo(404, "Not Found", EXIT_USER_ERROR),
-    InputError: ErrorInfo(422, "Invalid input", EXIT_USER_ERROR),
-    EquilibriumError: ErrorInfo(422, "No equilibrium", EXIT_USER_ERROR),
-    SimulationError: ErrorInfo(422, "Simulation failed", EXIT_FAILURE),
-    PhysicsError: ErrorInfo(422, "Unprocessable", EXIT_FAILURE),
-    NotFound: ErrorInfo(404, "Not Found", EXIT_USER_ERROR),
-    IdempotencyConflict: ErrorInfo(409, "Conflict", EXIT_USER_ERROR),
-    Conflict: ErrorInfo(409, "Conflict", EXIT_USER_ERROR),
-    NotMigrated: ErrorInfo(503, "Service Unavailable", EXIT_FAILURE),
-    ServiceError: ErrorInfo(503, "Service Unavailable", EXIT_FAILURE),
-    StratoplanError: ErrorInfo(422, "Unprocessable", EXIT_USER_ERROR),
+    PlanError: ErrorInfo(422, "Invalid plan", EXIT_USER_ERROR, "invalid_plan"),
+    IdempotencyMismatch: ErrorInfo(422, "Idempotency-Key reused", EXIT_USER_ERROR, "idempotency_mismatch"),
+    SoundingError: ErrorInfo(422, "Unreadable sounding", EXIT_USER_ERROR, "unreadable_sounding"),
+    ScenarioNotFound: ErrorInfo(404, "Not Found", EXIT_USER_ERROR, "scenario_not_found"),
+    InputError: ErrorInfo(422, "Invalid input", EXIT_USER_ERROR, "invalid_input"),
+    EquilibriumError: ErrorInfo(422, "No equilibrium", EXIT_USER_ERROR, "no_equilibrium"),
+    SimulationError: ErrorInfo(422, "Simulation failed", EXIT_FAILURE, "simulation_failed"),
+    PhysicsError: ErrorInfo(422, "Unprocessable", EXIT_FAILURE, "physics_error"),
+    NotFound: ErrorInfo(404, "Not Found", EXIT_USER_ERROR, "not_found"),
+    Gone: ErrorInfo(410, "Gone", EXIT_USER_ERROR, "pruned"),
+    IdempotencyConflict: ErrorInfo(409, "Conflict", EXIT_USER_ERROR, "idempotency_conflict"),
+    IdempotencyInFlight: ErrorInfo(409, "Conflict", EXIT_USER_ERROR, "idempotency_in_flight"),
+    Conflict: ErrorInfo(409, "Conflict", EXIT_USER_ERROR, "conflict"),
+    NotMigrated: ErrorInfo(503, "Service Unavailable", EXIT_FAILURE, "not_migrated"),
+    ServiceError: ErrorInfo(503, "Service Unavailable", EXIT_FAILURE, "service_unavailable"),
+    StratoplanError: ErrorInfo(422, "Unprocessable", EXIT_USER_ERROR, "unprocessable"),
 }
+
+
+#: A failed job's ``error_code`` when no project error says why: a bug in the
+#: service (its traceback is in the worker's log), or a job whose workers all
+#: stopped renewing its lease.
+INTERNAL_ERROR = "internal_error"
+ABANDONED = "abandoned"
 
 
 def error_info(exc: BaseException) -> ErrorInfo:

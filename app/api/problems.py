@@ -39,7 +39,7 @@ async def stratoplan_error(_request: Request, exc: StratoplanError) -> JSONRespo
     """Any error of the project, answered as :func:`app.errors.error_info` says,
     naming what is at fault (:func:`app.errors.error_attributes`)."""
     info = error_info(exc)
-    return problem(info.status, info.title, str(exc), **error_attributes(exc))
+    return problem(info.status, info.title, str(exc), code=info.code, **error_attributes(exc))
 
 
 def add_handlers(app: FastAPI) -> None:

@@ -17,7 +17,7 @@ from sqlalchemy import select
 from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session
 
-from app.errors import JobLost, StratoplanError
+from app.errors import INTERNAL_ERROR, JobLost, StratoplanError, error_info
 from app.export.tables import json_safe
 from app.logs import get_logger, job_context
 from app.schemas.ensemble import EnsembleSpec
@@ -85,15 +85,15 @@ def _run_claimed(session: Session, session_factory, job: SimulationRow, worker_i
     t = threading.Thread(target=contextvars.copy_context().run, args=(beat,), daemon=True)
     t.start()
     result: ResultRow | None = None
-    reason = ""  # why it failed, when there is no result
+    reason, code = "", INTERNAL_ERROR  # why it failed, when there is no result
     try:
         result = run_chunk(session, job, report) if job.kind == "chunk" else svc.run(session, job)
     except JobLost as exc:
         log.info("stopped: %s", exc)
-        reason = str(exc)
+        reason, code = str(exc), error_info(exc).code
     except StratoplanError as exc:
         log.exception("failed: %s", _brief(exc))
-        reason = str(exc)
+        reason, code = str(exc), error_info(exc).code
     except Exception as exc:  # a bug must fail the job with its reason, never lose it
         log.exception("failed: %s: %s", type(exc).__name__, _brief(exc))
         reason = internal_error_message(type(exc).__name__, job.id)
@@ -107,7 +107,7 @@ def _run_claimed(session: Session, session_factory, job: SimulationRow, worker_i
             log.warning(
                 "result discarded after %.1f s: the job was cancelled or reclaimed meanwhile", time.monotonic() - t0
             )
-    elif not queue.fail(session, job.id, worker_id, reason):
+    elif not queue.fail(session, job.id, worker_id, reason, code):
         log.info("failure not recorded: the job was cancelled or reclaimed meanwhile")
     if job.parent_id is not None:
         settle(session, job.parent_id)
@@ -180,12 +180,12 @@ def _settle(session: Session, parent_id: int) -> bool:
         return False
     states = queue.chunk_states(session, parent_id)
     if states.get("failed"):
-        spec, error = session.execute(
-            select(SimulationRow.spec, SimulationRow.error)
+        spec, error, code = session.execute(
+            select(SimulationRow.spec, SimulationRow.error, SimulationRow.error_code)
             .where(SimulationRow.parent_id == parent_id, SimulationRow.status == "failed")
             .limit(1)
         ).one()
-        return _finish(session, parent_id, None, f"chunk {(spec or {}).get('index')} failed: {error}")
+        return _finish(session, parent_id, None, f"chunk {(spec or {}).get('index')} failed: {error}", code)
     if states.get("succeeded", 0) != sum(states.values()):
         session.rollback()
         return False
@@ -196,19 +196,25 @@ def _settle(session: Session, parent_id: int) -> bool:
     except StratoplanError as exc:
         log.exception("summary failed: %s", _brief(exc))
         session.rollback()
-        return _finish(session, parent_id, None, f"summary failed: {exc}")
+        return _finish(session, parent_id, None, f"summary failed: {exc}", error_info(exc).code)
     except Exception as exc:  # a bug must fail the batch with its reason, not the worker
         log.exception("summary failed: %s: %s", type(exc).__name__, _brief(exc))
         session.rollback()
         return _finish(
-            session, parent_id, None, "summary failed: " + internal_error_message(type(exc).__name__, parent_id)
+            session,
+            parent_id,
+            None,
+            "summary failed: " + internal_error_message(type(exc).__name__, parent_id),
+            INTERNAL_ERROR,
         )
     return _finish(session, parent_id, result)
 
 
-def _finish(session: Session, parent_id: int, result: ResultRow | None, error: str | None = None) -> bool:
+def _finish(
+    session: Session, parent_id: int, result: ResultRow | None, error: str | None = None, code: str | None = None
+) -> bool:
     """``queue.finish_batch``, logged."""
-    settled = queue.finish_batch(session, parent_id, result, error)
+    settled = queue.finish_batch(session, parent_id, result, error, code)
     if settled:
         if error is None:
             log.info("batch succeeded")

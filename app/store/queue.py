@@ -19,6 +19,7 @@ from typing import Any, cast
 from sqlalchemy import CursorResult, Executable, func, select, text, update
 from sqlalchemy.orm import Session
 
+from app.errors import ABANDONED
 from app.logs import get_logger
 
 from .models import CLAIMABLE_KINDS, ResultRow, SimulationRow, WorkerRow
@@ -126,12 +127,14 @@ def complete(session: Session, job_id: int, worker_id: str, result: ResultRow) -
     return True
 
 
-def fail(session: Session, job_id: int, worker_id: str, reason: str) -> bool:
+def fail(session: Session, job_id: int, worker_id: str, reason: str, code: str) -> bool:
+    """Mark a running job failed with a user-facing ``reason`` and its error
+    ``code``; False when the job is no longer this worker's."""
     n = _rowcount(
         session,
         update(SimulationRow)
         .where(SimulationRow.id == job_id, SimulationRow.status == "running", SimulationRow.worker_id == worker_id)
-        .values(status="failed", finished_at=_now(), error=reason, lease_until=None),
+        .values(status="failed", finished_at=_now(), error=reason, error_code=code, lease_until=None),
     )
     session.commit()
     return n == 1
@@ -210,13 +213,19 @@ def chunk_progress(session: Session, parent_id: int) -> float:
     return float(mean or 0.0)
 
 
-def finish_batch(session: Session, parent_id: int, result: ResultRow | None, error: str | None = None) -> bool:
+def finish_batch(
+    session: Session, parent_id: int, result: ResultRow | None, error: str | None = None, code: str | None = None
+) -> bool:
     """Settle a batch in one transaction: succeeded with ``result``, or failed
-    with ``error`` and its unfinished chunks cancelled. False (nothing
-    stored) when it was already settled or cancelled."""
+    with ``error`` (and its ``code``) and its unfinished chunks cancelled.
+    False (nothing stored) when it was already settled or cancelled."""
     now = _now()
     values: dict[str, Any] = {"finished_at": now, "lease_until": None}
-    values.update({"status": "succeeded", "progress": 1.0} if error is None else {"status": "failed", "error": error})
+    values.update(
+        {"status": "succeeded", "progress": 1.0}
+        if error is None
+        else {"status": "failed", "error": error, "error_code": code}
+    )
     if error is not None:
         session.execute(
             update(SimulationRow)
@@ -260,6 +269,7 @@ def reclaim_expired(session: Session, max_attempts: int) -> list[tuple[int, int 
                 "finished_at": now,
                 "lease_until": None,
                 "error": f"abandoned: its worker stopped renewing the lease, {attempts} attempt(s)",
+                "error_code": ABANDONED,
             }
         else:
             values = {"status": "queued", "lease_until": None, "worker_id": None}

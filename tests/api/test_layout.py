@@ -64,11 +64,27 @@ def test_one_handler_for_every_project_error(tmp_path):
         (E.EquilibriumError("the stack cannot lift off"), 422, {}),
         (E.SimulationError("integration failed"), 422, {}),
         (E.NotMigrated("run migrations"), 503, {}),
+        (E.Gone("simulation 9's trajectory was deleted"), 410, {}),
+        (E.IdempotencyInFlight("a request with Idempotency-Key 'k' is still being processed"), 409, {}),
     ],
 )
 def test_problem_documents_follow_the_error_table(exc, status, extra):
+    # Every class has its own stable code: clients branch on it, not on the title.
     r = asyncio.run(stratoplan_error(None, exc))
     doc = json.loads(r.body)
     info = E.error_info(exc)
     assert r.status_code == status == info.status and r.media_type == "application/problem+json"
-    assert doc == {"type": "about:blank", "title": info.title, "status": status, "detail": str(exc), **extra}
+    assert doc == {
+        "type": "about:blank",
+        "title": info.title,
+        "status": status,
+        "detail": str(exc),
+        "code": info.code,
+        **extra,
+    }
+
+
+def test_error_codes_are_unique_per_class():
+    codes = [info.code for info in E.ERROR_TABLE.values()]
+    assert len(codes) == len(set(codes)) and all(c.isidentifier() and c.islower() for c in codes)
+    assert {E.INTERNAL_ERROR, E.ABANDONED}.isdisjoint(codes)
