@@ -258,6 +258,33 @@ def cmd_validate(args) -> int:
     return 0 if all(r.status != "fail" for r in results) else 1
 
 
+def cmd_prune(args) -> int:
+    from datetime import timedelta
+
+    from app.settings import Settings
+    from app.store.db import make_engine, make_sessionmaker
+    from app.store.migrate import require_current
+    from app.store.retention import prune
+
+    settings = Settings()
+    engine = make_engine(settings.database_url, settings.sqlite_busy_timeout_s)
+    try:
+        require_current(engine)
+        with make_sessionmaker(engine)() as session:
+            n = prune(session, timedelta(days=args.older_than_days))
+    finally:
+        engine.dispose()
+    print(f"pruned the results of {n} job(s) finished more than {args.older_than_days:g} day(s) ago")
+    return 0
+
+
+def _days(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 36_500.0:
+        raise argparse.ArgumentTypeError(f"must be 0 to 36500 days, not {text}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stratoplan", description="Flight planning for high-altitude balloon launches.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -343,6 +370,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="validation data folder (default: $STRATOPLAN_SHARED/validation_data or ../shared/validation_data)",
     )
     va.set_defaults(func=cmd_validate)
+    pr = sub.add_parser(
+        "prune",
+        help="delete the results and trajectories of jobs finished long ago (STRATOPLAN_DATABASE_URL); "
+        "the jobs' rows stay",
+    )
+    pr.add_argument(
+        "--older-than-days", type=_days, required=True, metavar="N", help="jobs finished more than N days ago [d]"
+    )
+    pr.set_defaults(func=cmd_prune)
     return p
 
 

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from pydantic import Field, field_validator
+import hashlib
+import re
+from dataclasses import dataclass
+
+from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
@@ -25,6 +29,56 @@ def check_format(value: str) -> str:
     return name
 
 
+KEY_NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}")
+
+
+@dataclass(frozen=True, slots=True)
+class ApiKey:
+    """A configured key's identity: ``owner`` is what rows store (the key's
+    name, or ``key-`` and a hash prefix for an unnamed key; never the key);
+    an admin key sees every owner's rows."""
+
+    owner: str
+    admin: bool = False
+
+
+def parse_api_keys(spec: str, admin_names: str = "") -> dict[str, ApiKey]:
+    """``STRATOPLAN_API_KEYS`` (comma-separated ``KEY`` or ``name:KEY``) and
+    ``STRATOPLAN_ADMIN_KEYS`` (comma-separated names) as {key: identity};
+    ValueError naming the variable for a bad name, a repeated name or key, or
+    an admin name that names no key."""
+    table: dict[str, ApiKey] = {}
+    admins = {n.strip() for n in admin_names.split(",") if n.strip()}
+    for item in (i.strip() for i in spec.split(",")):
+        if not item:
+            continue
+        name, sep, key = item.partition(":")
+        if not sep:
+            name, key = "key-" + hashlib.sha256(item.encode()).hexdigest()[:12], item
+        elif not KEY_NAME.fullmatch(name) or not key:
+            raise ValueError(
+                f"STRATOPLAN_API_KEYS: {name!r} must be name:KEY with a name of 1-64 letters, digits, '_', '.', '-'"
+            )
+        if key in table:
+            raise ValueError("STRATOPLAN_API_KEYS: a key is listed twice")
+        if any(k.owner == name for k in table.values()):
+            raise ValueError(f"STRATOPLAN_API_KEYS: the name {name!r} is used twice")
+        table[key] = ApiKey(name, name in admins)
+    unknown = admins - {k.owner for k in table.values()}
+    if unknown:
+        raise ValueError(f"STRATOPLAN_ADMIN_KEYS names no key of STRATOPLAN_API_KEYS: {', '.join(sorted(unknown))}")
+    return table
+
+
+def parse_origins(spec: str) -> list[str]:
+    """``STRATOPLAN_CORS_ORIGINS``: exact origins (scheme://host[:port]), comma-separated."""
+    origins = [o.strip().rstrip("/") for o in spec.split(",") if o.strip()]
+    for origin in origins:
+        if not re.fullmatch(r"https?://[^/\s*]+", origin):
+            raise ValueError(f"STRATOPLAN_CORS_ORIGINS: {origin!r} is not an exact origin such as https://ops.example")
+    return origins
+
+
 class Settings(BaseSettings):
     """Read from ``STRATOPLAN_*`` environment variables.
 
@@ -35,7 +89,19 @@ class Settings(BaseSettings):
     host, port : str, int
         Where ``make run`` serves the API.
     api_keys : str
-        Comma-separated keys; when set, every /v1 call needs one.
+        Comma-separated keys, each ``KEY`` or ``name:KEY``; when set, every
+        /v1 call needs one, and each key sees only what it created.
+    admin_keys : str
+        Comma-separated key names that see every key's rows.
+    cors_origins : str
+        Comma-separated exact origins allowed to call the API from a
+        browser; none by default.
+    rate_limit_per_minute : int
+        Requests per minute per key (per client address without keys) before
+        429; 0 turns the limit off.
+    retention_days : float
+        Results and trajectories of jobs finished longer ago than this are
+        pruned by the workers (the jobs' rows stay); 0 keeps them forever [d].
     max_body_bytes : int
         Larger request bodies get 413.
     lease_s : float
@@ -58,6 +124,10 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     api_keys: str = ""
+    admin_keys: str = ""
+    cors_origins: str = ""
+    rate_limit_per_minute: int = Field(0, ge=0, le=1_000_000)
+    retention_days: float = Field(0.0, ge=0.0, le=36_500.0)
     max_body_bytes: int = 5_000_000
     lease_s: float = 60.0
     max_attempts: int = 3
@@ -75,6 +145,22 @@ class Settings(BaseSettings):
     def _format(cls, v: str) -> str:
         return check_format(v)
 
+    @field_validator("cors_origins")
+    @classmethod
+    def _origins(cls, v: str) -> str:
+        parse_origins(v)
+        return v
+
     @property
-    def keys(self) -> set[str]:
-        return {k.strip() for k in self.api_keys.split(",") if k.strip()}
+    def keys(self) -> dict[str, ApiKey]:
+        """{key: its identity}; checked when the settings are read."""
+        return parse_api_keys(self.api_keys, self.admin_keys)
+
+    @property
+    def origins(self) -> list[str]:
+        return parse_origins(self.cors_origins)
+
+    @model_validator(mode="after")
+    def _keys(self) -> Settings:
+        self.keys  # noqa: B018 - a bad key list fails here, naming the variable, not on the first request
+        return self

@@ -12,7 +12,7 @@ from fastapi import Depends, Header, Path, Query, Request
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.schemas.ids import MAX_ROW_ID
-from app.settings import Settings
+from app.settings import ApiKey, Settings
 from app.store.models import JobState
 from app.store.writer import GroupWriter
 
@@ -45,6 +45,28 @@ class Submitter:
     read: Callable[..., Awaitable[Any]]
 
 
+@dataclass(frozen=True, slots=True)
+class Caller:
+    """Who is calling: ``owner`` is stored on what they create; ``scope`` is
+    the owner whose rows they may see, None for all (an admin key, or no keys
+    configured)."""
+
+    owner: str
+    scope: str | None
+
+    @classmethod
+    def of(cls, key: ApiKey) -> Caller:
+        return cls(key.owner, None if key.admin else key.owner)
+
+
+#: Who calls when no keys are configured: everyone sees everything.
+ANONYMOUS = Caller(owner="", scope=None)
+
+
+async def caller(request: Request) -> Caller:
+    return getattr(request.state, "caller", ANONYMOUS)  # set by app.api.guard.Guard
+
+
 async def settings(request: Request) -> Settings:
     return request.app.state.settings
 
@@ -68,3 +90,4 @@ SettingsDep = Annotated[Settings, Depends(settings)]
 DB = Annotated[Session, Depends(session)]
 Writer = Annotated[GroupWriter, Depends(writer)]
 Submit = Annotated[Submitter, Depends(submitter)]
+Who = Annotated[Caller, Depends(caller)]

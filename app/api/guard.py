@@ -1,16 +1,64 @@
-"""The ``Guard`` middleware: body-size limit and API keys, before routing."""
+"""The ``Guard`` middleware, before routing: body-size limit, API keys (who
+is calling) and the rate limit."""
 
 from __future__ import annotations
 
+import math
+import time
+
+from app.api.deps import ANONYMOUS, Caller
 from app.api.problems import problem
+from app.settings import ApiKey
+
+#: Paths behind keys and the rate limit (/health and the docs are not).
+GUARDED = ("/v1", "/api/")
+
+
+class RateLimiter:
+    """A token bucket per caller: ``per_minute`` requests in a burst, refilled
+    at ``per_minute`` / 60 per second. In memory, per API process."""
+
+    MAX_CALLERS = 10_000  # buckets kept; the fullest (idle longest) go first
+
+    def __init__(self, per_minute: int):
+        self.capacity = float(per_minute)
+        self.rate_s = per_minute / 60.0
+        self._buckets: dict[str, tuple[float, float]] = {}  # caller -> (tokens, at monotonic s)
+
+    def take(self, caller: str, now: float | None = None) -> float:
+        """Take one token: 0 when allowed, otherwise the seconds until one is free."""
+        now = time.monotonic() if now is None else now
+        tokens, at = self._buckets.get(caller, (self.capacity, now))
+        tokens = min(self.capacity, tokens + (now - at) * self.rate_s)
+        if tokens < 1.0:
+            self._buckets[caller] = (tokens, now)
+            return (1.0 - tokens) / self.rate_s
+        self._buckets[caller] = (tokens - 1.0, now)
+        if len(self._buckets) > self.MAX_CALLERS:
+            self._forget(now)
+        return 0.0
+
+    def _forget(self, now: float) -> None:
+        """Drop the buckets that have refilled (their callers lose nothing),
+        then, if still too many, those idle longest."""
+        for caller in [c for c, (t, at) in self._buckets.items() if t + (now - at) * self.rate_s >= self.capacity]:
+            del self._buckets[caller]
+        if len(self._buckets) > self.MAX_CALLERS:
+            by_age = sorted(self._buckets, key=lambda c: self._buckets[c][1])
+            for caller in by_age[: len(by_age) // 2]:
+                del self._buckets[caller]
 
 
 class Guard:
     """Pure ASGI middleware (cheaper per request than ``@app.middleware``):
-    413 for a declared body over the limit, 401 for a /v1 call without a key."""
+    413 for a declared body over the limit; on /v1 and /api, 401 without a
+    configured key and 429 past the rate limit. Who calls
+    (:class:`app.api.deps.Caller`) goes to ``request.state.caller``."""
 
-    def __init__(self, app, max_body_bytes: int, keys: frozenset[str]):
-        self.app, self.max_body_bytes, self.keys = app, max_body_bytes, keys
+    def __init__(self, app, max_body_bytes: int, keys: dict[str, ApiKey], rate_limit_per_minute: int = 0):
+        self.app, self.max_body_bytes = app, max_body_bytes
+        self.keys = {key: Caller.of(identity) for key, identity in keys.items()}
+        self.limiter = RateLimiter(rate_limit_per_minute) if rate_limit_per_minute else None
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
@@ -22,14 +70,33 @@ class Guard:
                 413, "Payload Too Large", f"the body is {size} bytes; the limit is {self.max_body_bytes}"
             )
             return await response(scope, receive, send)
-        if self.keys and scope["path"].startswith("/v1"):
-            auth = headers.get(b"authorization", b"").decode("latin-1")
-            key = auth[7:] if auth.lower().startswith("bearer ") else headers.get(b"x-api-key", b"").decode("latin-1")
-            if key not in self.keys:
-                response = problem(
-                    401, "Unauthorized", "an API key is required (Authorization: Bearer KEY or X-API-Key)"
+        caller = ANONYMOUS
+        if scope["path"].startswith(GUARDED):
+            if self.keys:
+                auth = headers.get(b"authorization", b"").decode("latin-1")
+                key = (
+                    auth[7:] if auth.lower().startswith("bearer ") else headers.get(b"x-api-key", b"").decode("latin-1")
                 )
-                return await response(scope, receive, send)
+                found = self.keys.get(key)
+                if found is None:
+                    response = problem(
+                        401, "Unauthorized", "an API key is required (Authorization: Bearer KEY or X-API-Key)"
+                    )
+                    response.headers["WWW-Authenticate"] = "Bearer"
+                    return await response(scope, receive, send)
+                caller = found
+            if self.limiter is not None:
+                client = scope.get("client")
+                wait_s = self.limiter.take(caller.owner if self.keys else (client[0] if client else "?"))
+                if wait_s:
+                    response = problem(
+                        429,
+                        "Too Many Requests",
+                        f"more than {int(self.limiter.capacity)} requests a minute; retry in {math.ceil(wait_s)} s",
+                    )
+                    response.headers["Retry-After"] = str(math.ceil(wait_s))
+                    return await response(scope, receive, send)
+        scope.setdefault("state", {})["caller"] = caller
         if not size and dict(scope["headers"]).get(b"transfer-encoding", b"").lower() == b"chunked":
             receive = await self._buffered(receive)
             if receive is None:

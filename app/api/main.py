@@ -15,6 +15,7 @@ import gc
 from typing import Any
 
 from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
 
 from app.api.deps import Submitter
 from app.api.guard import Guard
@@ -101,13 +102,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.loop_engine = loop_engine
     app.state.submitter = Submitter(make_sessionmaker(loop_engine), writer, read)
 
-    app.add_middleware(Guard, max_body_bytes=settings.max_body_bytes, keys=frozenset(settings.keys))
+    keys = settings.keys
+    app.add_middleware(
+        Guard, max_body_bytes=settings.max_body_bytes, keys=keys, rate_limit_per_minute=settings.rate_limit_per_minute
+    )
+    if settings.origins:  # outside the Guard: a preflight needs no key, and a 401 or 429 carries the CORS headers
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.origins,
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=["Authorization", "X-API-Key", "Content-Type", "Idempotency-Key"],
+            expose_headers=["Location", "Retry-After"],
+            max_age=600,
+        )
     add_handlers(app)
     for router in V1_ROUTERS:  # in this order: the hot POST /v1/simulations is tried first
         app.include_router(router, prefix="/v1")
     for router in ROOT_ROUTERS:
         app.include_router(router)
-    declare_api_keys(app, keys_required=bool(settings.keys))
+    declare_api_keys(app, keys_required=bool(keys))
     return app
 
 

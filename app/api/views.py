@@ -24,8 +24,10 @@ def job_json(row: SimulationRow, progress: float | None = None) -> dict:
         "created_at": timestamp(row.created_at),
         "started_at": timestamp(row.started_at),
         "finished_at": timestamp(row.finished_at),
+        "pruned_at": timestamp(row.pruned_at),
         "attempts": row.attempts,
         "error": row.error,
+        "error_code": row.error_code,
         "plan_name": row.plan.get("name"),
         "sounding_id": row.sounding_id,
         "thermal": row.thermal,
@@ -77,7 +79,9 @@ def job_list(
     status: str | None,
     limit: int,
     offset: int,
+    scope: str | None,
 ) -> dict:
-    """A page of jobs of ``kinds``, newest first, each with its live progress."""
-    rows = svc.list_jobs(session, kinds, status, limit, offset)
+    """A page of ``scope``'s jobs of ``kinds`` (all for None), newest first,
+    each with its live progress."""
+    rows = svc.list_jobs(session, kinds, status, limit, offset, scope)
     return {"items": [as_json(r, None, svc.live_progress(session, r)) for r in rows]}

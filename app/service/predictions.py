@@ -4,11 +4,14 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import functools
 import io
 import json
 import math
+import threading
 import weakref
+from collections.abc import Iterator
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, cast
@@ -21,7 +24,15 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from app.errors import Conflict, IdempotencyConflict, IdempotencyMismatch, NotFound, PlanError
+from app.errors import (
+    Conflict,
+    Gone,
+    IdempotencyConflict,
+    IdempotencyInFlight,
+    IdempotencyMismatch,
+    NotFound,
+    PlanError,
+)
 from app.export.tables import json_safe as _clean
 from app.export.tables import pack_tables
 from app.scenarios import bundled_plan_json
@@ -48,13 +59,20 @@ _SOUNDING_ARRAYS = (
 )
 
 
-def store_sounding(session: Session, data: bytes | str, fmt: str | None = None, source: str = "upload") -> SoundingRow:
-    """Parse and store a sounding (raises SoundingError naming the line)."""
+def store_sounding(
+    session: Session, data: bytes | str, fmt: str | None = None, source: str = "upload", owner: str = ""
+) -> SoundingRow:
+    """Parse and store a sounding as ``owner``'s (raises SoundingError naming the line)."""
     s = read_sounding(data, fmt, source)
     buf = io.BytesIO()
     np.savez_compressed(buf, **{k: getattr(s, k) for k in _SOUNDING_ARRAYS})
     row = SoundingRow(
-        format=s.format, station=s.station, observed_at=s.observed_at, summary=s.summary(), levels=buf.getvalue()
+        owner=owner,
+        format=s.format,
+        station=s.station,
+        observed_at=s.observed_at,
+        summary=s.summary(),
+        levels=buf.getvalue(),
     )
     session.add(row)
     session.commit()
@@ -88,38 +106,52 @@ def load_sounding(row: SoundingRow) -> Sounding:
     )
 
 
-def get(session: Session, model, ident):
+def get(session: Session, model, ident, scope: str | None = None):
+    """The row of ``model`` with id ``ident``; NotFound when there is none or
+    it is not ``scope``'s (an owner; None sees every owner's rows)."""
     row = session.get(model, ident)
-    if row is None:
+    if row is None or not visible(row.owner, scope):
         raise NotFound(f"{model.__tablename__[:-1]} {ident} not found")
     return row
 
 
-# Sounding ids known to exist, per engine. No route deletes a sounding, so
-# each is read once per process, not on every submission that names it. The
-# insert's foreign key stays the backstop (see _stored).
-_SOUNDINGS_SEEN: weakref.WeakKeyDictionary[Engine, set[int]] = weakref.WeakKeyDictionary()
+def visible(owner: str, scope: str | None) -> bool:
+    """Whether a row of ``owner`` is seen by a caller of ``scope`` (another
+    key's rows do not exist for it: NotFound, not Forbidden)."""
+    return scope is None or owner == scope
 
 
-def _check_sounding(session: Session, sounding_id: int) -> None:
-    """NotFound unless the sounding exists (a missing one is read each time,
-    so it never reaches the group writer, where it would split a batch)."""
-    seen = _SOUNDINGS_SEEN.setdefault(session_engine(session), set())
-    if sounding_id in seen:
-        return
-    if not _sounding_exists(session, sounding_id):
+# Owners of the sounding ids known to exist, per engine. No route deletes a
+# sounding, so each is read once per process, not on every submission that
+# names it. The insert's foreign key stays the backstop (see _stored).
+_SOUNDINGS_SEEN: weakref.WeakKeyDictionary[Engine, dict[int, str]] = weakref.WeakKeyDictionary()
+
+
+def _check_sounding(session: Session, sounding_id: int, scope: str | None = None) -> None:
+    """NotFound unless the sounding exists and is ``scope``'s (a missing one
+    is read each time, so it never reaches the group writer, where it would
+    split a batch)."""
+    seen = _SOUNDINGS_SEEN.setdefault(session_engine(session), {})
+    owner = seen.get(sounding_id)
+    if owner is None:
+        owner = _sounding_owner(session, sounding_id)
+        if owner is not None:
+            seen[sounding_id] = owner
+    if owner is None or not visible(owner, scope):
         raise NotFound(f"sounding {sounding_id} not found")
-    seen.add(sounding_id)
 
 
-def _sounding_exists(session: Session, sounding_id: int) -> bool:
-    """By its id alone (the row holds the levels, tens of kB), as Core."""
+def _sounding_owner(session: Session, sounding_id: int) -> str | None:
+    """The sounding's owner, None when there is no such sounding; by its id
+    alone (the row holds the levels, tens of kB), as Core."""
     table = cast(Table, SoundingRow.__table__)
-    return session.connection().execute(select(table.c.id).where(table.c.id == sounding_id)).first() is not None
+    row = session.connection().execute(select(table.c.owner).where(table.c.id == sounding_id)).first()
+    return None if row is None else row[0]
 
 
-def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
-    row = PlanRow(name=plan.name, body=json.loads(plan.model_dump_json()))
+def create_plan(session: Session, plan: LaunchPlan, owner: str = "") -> PlanRow:
+    """Store a plan as ``owner``'s."""
+    row = PlanRow(owner=owner, name=plan.name, body=json.loads(plan.model_dump_json()))
     session.add(row)
     session.commit()
     return row
@@ -130,32 +162,44 @@ def create_plan(session: Session, plan: LaunchPlan) -> PlanRow:
 # --------------------------------------------------------------------------
 
 
-def list_soundings(session: Session, limit: int, offset: int = 0) -> list[SoundingRow]:
-    """Stored soundings, newest first."""
-    return list(
-        session.execute(select(SoundingRow).order_by(SoundingRow.id.desc()).limit(limit).offset(offset)).scalars()
-    )
+def _scoped(q, model, scope: str | None):
+    return q if scope is None else q.where(model.owner == scope)
 
 
-def list_plans(session: Session, limit: int, offset: int = 0) -> list[PlanRow]:
-    """Stored plans, newest first."""
-    return list(session.execute(select(PlanRow).order_by(PlanRow.id.desc()).limit(limit).offset(offset)).scalars())
+def list_soundings(session: Session, limit: int, offset: int = 0, scope: str | None = None) -> list[SoundingRow]:
+    """Stored soundings (``scope``'s, or all for None), newest first."""
+    q = _scoped(select(SoundingRow), SoundingRow, scope)
+    return list(session.execute(q.order_by(SoundingRow.id.desc()).limit(limit).offset(offset)).scalars())
 
 
-def get_job(session: Session, job_id: int, kinds: tuple[str, ...], noun: str) -> SimulationRow:
-    """The job of one of ``kinds`` (chunks are never addressable); NotFound
-    ("{noun} {id} not found") otherwise."""
+def list_plans(session: Session, limit: int, offset: int = 0, scope: str | None = None) -> list[PlanRow]:
+    """Stored plans (``scope``'s, or all for None), newest first."""
+    q = _scoped(select(PlanRow), PlanRow, scope)
+    return list(session.execute(q.order_by(PlanRow.id.desc()).limit(limit).offset(offset)).scalars())
+
+
+def get_job(
+    session: Session, job_id: int, kinds: tuple[str, ...], noun: str, scope: str | None = None
+) -> SimulationRow:
+    """The job of one of ``kinds`` (chunks are never addressable), seen by
+    ``scope``; NotFound ("{noun} {id} not found") otherwise."""
     row = session.get(SimulationRow, job_id)
-    if row is None or row.kind not in kinds:
+    if row is None or row.kind not in kinds or not visible(row.owner, scope):
         raise NotFound(f"{noun} {job_id} not found")
     return row
 
 
 def list_jobs(
-    session: Session, kinds: tuple[str, ...], status: str | None, limit: int, offset: int = 0
+    session: Session,
+    kinds: tuple[str, ...],
+    status: str | None,
+    limit: int,
+    offset: int = 0,
+    scope: str | None = None,
 ) -> list[SimulationRow]:
-    """Jobs of ``kinds`` (in ``status`` if given), newest first."""
-    q = select(SimulationRow).where(SimulationRow.kind.in_(kinds)).order_by(SimulationRow.id.desc())
+    """Jobs of ``kinds`` (in ``status`` if given; ``scope``'s, or all for None), newest first."""
+    q = _scoped(select(SimulationRow).where(SimulationRow.kind.in_(kinds)), SimulationRow, scope)
+    q = q.order_by(SimulationRow.id.desc())
     if status:
         q = q.where(SimulationRow.status == status)
     return list(session.execute(q.limit(limit).offset(offset)).scalars())
@@ -175,8 +219,11 @@ def result_of(session: Session, job_id: int) -> ResultRow | None:
 
 
 def finished_result(session: Session, row: SimulationRow, noun: str, what: str) -> ResultRow:
-    """A job's result; Conflict ("... no {what} yet") until it has one."""
+    """A job's result; Conflict ("... no {what} yet") until it has one, Gone
+    once the retention policy has deleted it."""
     result = session.get(ResultRow, row.id)
+    if result is None and row.pruned_at is not None:
+        raise Gone(f"{noun} {row.id}'s {what} was deleted on {row.pruned_at:%Y-%m-%d} (retention); its summary stays")
     if result is None:
         raise Conflict(f"{noun} {row.id} is {row.status}; no {what} yet")
     return result
@@ -202,21 +249,28 @@ def cancel_job(session: Session, row: SimulationRow, noun: str) -> SimulationRow
 # Core inserts with bound parameters: compiled once, cached, no ORM unit of work.
 _JOBS = cast(Table, SimulationRow.__table__)  # declared as a FromClause; a mapped class's table is a Table
 _INSERT_SIMULATION = insert(_JOBS).returning(_JOBS.c.id)
+_KEY_SCOPE = ["owner", "idempotency_key"]  # an Idempotency-Key is its owner's
 # With an Idempotency-Key: a key already taken inserts nothing and returns no
 # id, instead of an IntegrityError that would fail the whole group commit.
 _INSERT_KEYED = {
-    "sqlite": sqlite_insert(_JOBS).on_conflict_do_nothing(index_elements=["idempotency_key"]).returning(_JOBS.c.id),
-    "postgresql": pg_insert(_JOBS).on_conflict_do_nothing(index_elements=["idempotency_key"]).returning(_JOBS.c.id),
+    "sqlite": sqlite_insert(_JOBS).on_conflict_do_nothing(index_elements=_KEY_SCOPE).returning(_JOBS.c.id),
+    "postgresql": pg_insert(_JOBS).on_conflict_do_nothing(index_elements=_KEY_SCOPE).returning(_JOBS.c.id),
 }
 
 
-def resolve_plan_json(session: Session, plan: LaunchPlan | None, plan_id: int | None, scenario: str | None) -> str:
-    """Exactly one of an inline plan, a stored plan's id, or a bundled
-    scenario's name (never a path), as canonical plan JSON."""
+def resolve_plan_json(
+    session: Session,
+    plan: LaunchPlan | None,
+    plan_id: int | None,
+    scenario: str | None,
+    scope: str | None = None,
+) -> str:
+    """Exactly one of an inline plan, a stored plan's id (``scope``'s), or a
+    bundled scenario's name (never a path), as canonical plan JSON."""
     if sum(x is not None for x in (plan, plan_id, scenario)) != 1:
         raise PlanError("plan", "give exactly one of plan, plan_id, scenario")
     if plan_id is not None:
-        return LaunchPlan.model_validate(get(session, PlanRow, plan_id).body).model_dump_json()
+        return LaunchPlan.model_validate(get(session, PlanRow, plan_id, scope).body).model_dump_json()
     if scenario is not None:
         return bundled_plan_json(scenario)
     assert plan is not None  # the one given
@@ -258,15 +312,20 @@ def prepare(
     idempotency_key: str | None = None,
     ensemble: EnsembleSpec | None = None,
     overrides: LaunchOverrides | None = None,
+    owner: str = "",
+    scope: str | None = None,
 ) -> Submission | SimulationRow:
     """Check a prediction request (plan, sounding, fills, launch overrides) and
-    shape it for ``enqueue``; a repeated Idempotency-Key returns the first job instead."""
-    existing = _by_key(session, idempotency_key, ("flight", "ensemble")) if idempotency_key else None
-    body = _overridden(resolve_plan_json(session, plan, plan_id, scenario), overrides)
+    shape it for ``enqueue`` as ``owner``'s job; a stored plan or sounding must
+    be seen by ``scope``. A repeated Idempotency-Key (``owner``'s) returns the
+    first job instead."""
+    existing = _by_key(session, idempotency_key, ("flight", "ensemble"), owner) if idempotency_key else None
+    body = _overridden(resolve_plan_json(session, plan, plan_id, scenario, scope), overrides)
     if sounding_id is not None:
-        _check_sounding(session, sounding_id)
+        _check_sounding(session, sounding_id, scope)
     plan_thermal = check_buildable(body)  # fail now, with the field, not later in the worker
     values: dict[str, Any] = {
+        "owner": owner,
         "plan": RawJSON(body),
         "sounding_id": sounding_id,
         "idempotency_key": idempotency_key,
@@ -306,6 +365,33 @@ def _same_request(row: SimulationRow, values: dict[str, Any], body: str) -> Simu
     return row
 
 
+_IN_FLIGHT: set[tuple[str, str]] = set()
+_IN_FLIGHT_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def idempotency_guard(owner: str, key: str | None) -> Iterator[None]:
+    """Hold ``owner``'s Idempotency-Key while its request is checked and
+    stored: the same key arriving meanwhile (in this process) is a 409, as
+    the IETF Idempotency-Key draft says; once stored, a repeat gets the job.
+    Across processes the database's unique index does the same job."""
+    if key is None:
+        yield
+        return
+    token = (owner, key)
+    with _IN_FLIGHT_LOCK:
+        if token in _IN_FLIGHT:
+            raise IdempotencyInFlight(
+                f"a request with Idempotency-Key {key!r} is still being processed; retry in a moment"
+            )
+        _IN_FLIGHT.add(token)
+    try:
+        yield
+    finally:
+        with _IN_FLIGHT_LOCK:
+            _IN_FLIGHT.discard(token)
+
+
 def submit(session: Session, **request) -> tuple[SimulationRow, bool]:
     """Store a prediction request and enqueue it in one transaction. Returns
     (row, created); a repeated Idempotency-Key returns the first job. An
@@ -326,12 +412,15 @@ def prepare_study(
     thermal: bool | None = None,
     idempotency_key: str | None = None,
     overrides: LaunchOverrides | None = None,
+    owner: str = "",
+    scope: str | None = None,
 ) -> Submission | SimulationRow:
-    """Check a parameter study and shape it for ``enqueue``. A preset gives the
-    base plan, the spec and the thermal choice; a request's own spec or
-    thermal flag replaces the preset's, its launch overrides set the base plan's."""
+    """Check a parameter study and shape it for ``enqueue`` (``owner`` and
+    ``scope`` as for ``prepare``). A preset gives the base plan, the spec and
+    the thermal choice; a request's own spec or thermal flag replaces the
+    preset's, its launch overrides set the base plan's."""
     if idempotency_key:
-        existing = _by_key(session, idempotency_key, ("study",))
+        existing = _by_key(session, idempotency_key, ("study",), owner)
         if existing is not None:
             return existing
     if preset is not None:
@@ -344,15 +433,16 @@ def prepare_study(
     else:
         if spec is None:
             raise PlanError("parameters", "a study needs parameters and metrics, or a preset")
-        body = resolve_plan_json(session, plan, plan_id, scenario)
+        body = resolve_plan_json(session, plan, plan_id, scenario, scope)
     body = _overridden(body, overrides)
     if sounding_id is not None:
-        _check_sounding(session, sounding_id)
+        _check_sounding(session, sounding_id, scope)
     base = LaunchPlan.model_validate_json(body)
     St.context(base, spec)  # builds the base system (PlanError naming the field) and checks every path
     plan_thermal = base.options.thermal
     chunks = chunk_ranges(len(St.grid(spec)), target_chunks=16, min_size=1, max_size=10)
     values = {
+        "owner": owner,
         "plan": RawJSON(body),
         "sounding_id": sounding_id,
         "idempotency_key": idempotency_key,
@@ -369,9 +459,11 @@ def submit_study(session: Session, spec: StudySpec | None, **request) -> tuple[S
     return enqueue(session, prepare_study(session, spec, **request))
 
 
-def _by_key(session: Session, key: str, kinds: tuple[str, ...]) -> SimulationRow | None:
-    """The job a repeated Idempotency-Key names, if it is of one of ``kinds``."""
-    row = session.execute(select(SimulationRow).where(SimulationRow.idempotency_key == key)).scalar_one_or_none()
+def _by_key(session: Session, key: str, kinds: tuple[str, ...], owner: str) -> SimulationRow | None:
+    """The job ``owner``'s repeated Idempotency-Key names, if it is of one of ``kinds``."""
+    row = session.execute(
+        select(SimulationRow).where(SimulationRow.owner == owner, SimulationRow.idempotency_key == key)
+    ).scalar_one_or_none()
     if row is not None and row.kind not in kinds:
         raise IdempotencyConflict(
             f"Idempotency-Key {key!r} was used for {row.kind} {row.id}, not for a {' or '.join(kinds)}; use a new key"
@@ -415,11 +507,13 @@ def _stored(
     answer (committed by now). ``error``: the IntegrityError of a failed
     insert: its sounding_id names no sounding (NotFound), or, where the
     dialect has no ON CONFLICT, its key was taken; raised again otherwise."""
-    if error is not None and values["sounding_id"] is not None and not _sounding_exists(session, values["sounding_id"]):
-        raise NotFound(f"sounding {values['sounding_id']} not found")
+    sounding_id = values["sounding_id"]
+    if error is not None and sounding_id is not None and _sounding_owner(session, sounding_id) is None:
+        raise NotFound(f"sounding {sounding_id} not found")
     if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
-        row = _by_key(session, values["idempotency_key"], kinds) if values["idempotency_key"] else None
+        key = values["idempotency_key"]
+        row = _by_key(session, key, kinds, values["owner"]) if key else None
         if row is None:
             raise error or RuntimeError("an insert that returned no id left no job under its Idempotency-Key")
         if values["kind"] != "study":  # a concurrent first request took the key: same request, or an error

@@ -9,7 +9,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Literal, get_args
 
-from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, LargeBinary, String, Text
+from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Index, Integer, LargeBinary, String, Text
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 JobState = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -28,11 +28,18 @@ class Base(DeclarativeBase):
     pass
 
 
+def owner_column() -> Mapped[str]:
+    """Who created a row: a configured API key's owner id (its name or a hash
+    prefix, never the key); empty when the service runs without keys."""
+    return mapped_column(String(64), default="", server_default="", index=True)
+
+
 class SoundingRow(Base):
     __tablename__ = "soundings"
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    owner: Mapped[str] = owner_column()
     format: Mapped[str] = mapped_column(String(32))
     station: Mapped[str | None] = mapped_column(String(64), nullable=True)
     observed_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
@@ -45,6 +52,7 @@ class PlanRow(Base):
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    owner: Mapped[str] = owner_column()
     name: Mapped[str] = mapped_column(String(100))
     body: Mapped[dict] = mapped_column(JSON)
 
@@ -53,6 +61,8 @@ class SimulationRow(Base):
     """A prediction request and its job state."""
 
     __tablename__ = "simulations"
+    # An Idempotency-Key is unique per owner: two keys' callers may use the same one.
+    __table_args__ = (Index("uq_simulations_owner_idempotency_key", "owner", "idempotency_key", unique=True),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, index=True)
@@ -60,17 +70,20 @@ class SimulationRow(Base):
     plan: Mapped[dict] = mapped_column(JSON)
     sounding_id: Mapped[int | None] = mapped_column(ForeignKey("soundings.id"), nullable=True)
     thermal: Mapped[bool] = mapped_column(Boolean, default=True)
-    idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True, nullable=True)
+    owner: Mapped[str] = owner_column()
+    idempotency_key: Mapped[str | None] = mapped_column(String(200), nullable=True)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     worker_id: Mapped[str | None] = mapped_column(String(100), nullable=True)
     lease_until: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True, index=True)
     started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
-    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)  # for the user: no traceback, no server path
+    error_code: Mapped[str | None] = mapped_column(String(32), nullable=True)  # app.errors.ERROR_CODES
     kind: Mapped[str] = mapped_column(String(16), default="flight", server_default="flight", index=True)
     parent_id: Mapped[int | None] = mapped_column(ForeignKey("simulations.id"), nullable=True, index=True)
     spec: Mapped[dict | None] = mapped_column(JSON, nullable=True)  # ensemble/study request; a chunk's item range
+    pruned_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)  # result removed
 
 
 class ResultRow(Base):

@@ -14,6 +14,7 @@ import signal
 import socket
 import sys
 import time
+from datetime import timedelta
 
 from pydantic import ValidationError
 from sqlalchemy.exc import DBAPIError, SQLAlchemyError
@@ -24,11 +25,14 @@ from app.settings import Settings
 from app.store import queue
 from app.store.db import make_engine, make_sessionmaker
 from app.store.migrate import NotMigrated, require_current
+from app.store.retention import prune
 
 log = get_logger("worker")
 
 # Pause after a database error (jittered down to half), doubled on each one in a row up to the cap [s].
 _RETRY_S, _RETRY_MAX_S = 1.0, 30.0
+# How often a worker prunes under STRATOPLAN_RETENTION_DAYS [s]; jittered so workers spread out.
+_PRUNE_EVERY_S = 3600.0
 
 
 def main(argv=None) -> int:
@@ -68,11 +72,19 @@ def main(argv=None) -> int:
         settings.max_attempts,
     )
     status, pause = 0, _RETRY_S
+    retention = timedelta(days=settings.retention_days) if settings.retention_days else None
+    next_prune = time.monotonic() + random.uniform(0.0, 60.0)
     try:
         while not stopping["now"]:
             try:
                 with factory() as s:
                     queue.heartbeat(s, -1, worker_id, settings.lease_s)  # "seen" for /health
+                if retention is not None and time.monotonic() >= next_prune:
+                    with factory() as s:
+                        n = prune(s, retention)
+                    if n:
+                        log.info("pruned the results of %d job(s) older than %g day(s)", n, settings.retention_days)
+                    next_prune = time.monotonic() + _PRUNE_EVERY_S * random.uniform(0.9, 1.1)
                 job = work_one(factory, worker_id, settings.lease_s, settings.max_attempts)
             except SQLAlchemyError:  # the database away, locked or restarted
                 if args.once:

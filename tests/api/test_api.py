@@ -94,7 +94,7 @@ def test_idempotent_post_returns_the_first_job(env):
 def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(tmp_path):
     """Submissions at once through the group-commit writer: twenty plain ones
     get a job each; ten with one Idempotency-Key get one job between them (the
-    rows that lose the key's race are answered with the winner); forty with
+    others, in flight meanwhile, are 409s); forty with
     keys of their own, more than the connection pool holds (15), all go
     through: no request holds a connection while it waits for the commit."""
     import asyncio
@@ -121,7 +121,9 @@ def test_concurrent_submissions_share_commits_and_a_repeated_key_gives_one_job(t
     plain, same, own = asyncio.run(flood())
     assert time.monotonic() - t0 < 20  # a pool stall would wait out its 30 s timeout
     assert [r.status_code for r in plain] == [202] * 20 and len({r.json()["id"] for r in plain}) == 20
-    assert sorted(r.status_code for r in same) == [200] * 9 + [202] and len({r.json()["id"] for r in same}) == 1
+    # One of the ten is stored; the others arrived while it was in flight (409, as the IETF draft says).
+    assert sorted(r.status_code for r in same) == [202] + [409] * 9
+    assert {r.json()["code"] for r in same if r.status_code == 409} == {"idempotency_in_flight"}
     assert [r.status_code for r in own] == [202] * 40 and len({r.json()["id"] for r in own}) == 40
     app.state.writer.close()  # (that bursts share commits is tested in tests/store/test_writer.py)
     with make_sessionmaker(make_engine(url))() as s:

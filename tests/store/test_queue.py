@@ -86,6 +86,7 @@ def test_a_job_that_raises_fails_without_its_internals(factory, monkeypatch):
     with factory() as s:
         row = s.get(SimulationRow, job_id)
         assert row.status == "failed" and "internal error (RuntimeError)" in row.error and str(job_id) in row.error
+        assert row.error_code == "internal_error"
         assert "/srv" not in row.error and "Traceback" not in row.error and "line " not in row.error
 
 
@@ -100,6 +101,7 @@ def test_a_job_with_bad_input_fails_with_its_reason(factory, monkeypatch):
     with factory() as s:
         row = s.get(SimulationRow, job_id)
         assert row.status == "failed" and "stack.0.gas_mass_kg" in row.error and "lift off" in row.error
+        assert row.error_code == "invalid_plan"
 
 
 def test_idempotency_key_returns_the_first_job(factory):
@@ -107,6 +109,30 @@ def test_idempotency_key_returns_the_first_job(factory):
         a, created_a = svc.submit(s, scenario="nasa-reference-zpb", idempotency_key="k1")
         b, created_b = svc.submit(s, scenario="nasa-reference-zpb", idempotency_key="k1")
     assert created_a and not created_b and a.id == b.id
+
+
+def test_a_key_race_between_processes_gives_the_winner_and_keys_are_per_owner(factory):
+    """Two requests with one Idempotency-Key both checked before either is
+    stored (two API processes): the unique index per owner stores one, and
+    the loser is answered with it; another owner's same key is its own job."""
+    with factory() as s:
+        first = svc.prepare(s, scenario="nasa-reference-zpb", idempotency_key="k", owner="alice")
+        second = svc.prepare(s, scenario="nasa-reference-zpb", idempotency_key="k", owner="alice")
+        other = svc.prepare(s, scenario="nasa-reference-zpb", idempotency_key="k", owner="bob")
+        a, created_a = svc.enqueue(s, first)
+        b, created_b = svc.enqueue(s, second)
+        c, created_c = svc.enqueue(s, other)
+    assert created_a and not created_b and a.id == b.id
+    assert created_c and c.id != a.id
+
+
+def test_an_abandoned_job_has_its_error_code(factory):
+    (job_id,) = _submit(factory)
+    with factory() as s:
+        queue.claim(s, "w1", lease_s=-1.0)  # a lease already over: its worker is gone
+        queue.reclaim_expired(s, max_attempts=1)
+        row = s.get(SimulationRow, job_id)
+        assert row.status == "failed" and row.error_code == "abandoned"
 
 
 def test_concurrent_workers_claim_each_job_exactly_once(factory):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.deps import DB, Limit, Offset, PathId
+from app.api.deps import DB, Limit, Offset, PathId, Who
 from app.schemas.plan import LaunchPlan
 from app.service import predictions as svc
 from app.store.models import PlanRow
@@ -13,17 +13,17 @@ router = APIRouter(tags=["plans"])
 
 
 @router.post("/plans", status_code=201, summary="Store a launch plan")
-def post_plan(plan: LaunchPlan, session: DB):
-    row = svc.create_plan(session, plan)
+def post_plan(plan: LaunchPlan, session: DB, who: Who):
+    row = svc.create_plan(session, plan, who.owner)
     return {"id": row.id, "name": row.name, "plan": row.body}
 
 
 @router.get("/plans", summary="Stored plans")
-def list_plans(session: DB, limit: Limit = 50, offset: Offset = 0):
-    return {"items": [{"id": r.id, "name": r.name} for r in svc.list_plans(session, limit, offset)]}
+def list_plans(session: DB, who: Who, limit: Limit = 50, offset: Offset = 0):
+    return {"items": [{"id": r.id, "name": r.name} for r in svc.list_plans(session, limit, offset, who.scope)]}
 
 
 @router.get("/plans/{plan_id}", summary="A stored plan")
-def get_plan(plan_id: PathId, session: DB):
-    row = svc.get(session, PlanRow, plan_id)
+def get_plan(plan_id: PathId, session: DB, who: Who):
+    row = svc.get(session, PlanRow, plan_id, who.scope)
     return {"id": row.id, "name": row.name, "plan": row.body}

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Query, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import Field
 
-from app.api.deps import DB, IdempotencyKey, JobStatus, Limit, Offset, PathId, Submit
+from app.api.deps import DB, IdempotencyKey, JobStatus, Limit, Offset, PathId, Submit, Who
 from app.api.openapi import PNG, TRAJECTORY_FORMATS
 from app.api.views import job_list, simulation_json
 from app.export.kml import kml_text
@@ -57,7 +57,7 @@ class SimulationCreate(LaunchOverrides):
 
 
 @router.post("/simulations", status_code=202, summary="Queue a prediction")
-async def post_simulation(body: SimulationCreate, submit: Submit, idempotency_key: IdempotencyKey = None):
+async def post_simulation(body: SimulationCreate, submit: Submit, who: Who, idempotency_key: IdempotencyKey = None):
     # First of the routes: FastAPI tries them in order, and this is the busiest.
     # On the event loop, not the thread pool: the checks are cached and
     # cheap, and the insert goes to the group-commit writer, which shares
@@ -65,7 +65,7 @@ async def post_simulation(body: SimulationCreate, submit: Submit, idempotency_ke
     # Its reads go through the loop's own engine, run by ``submit.read``
     # (see create_app).
     read = submit.read
-    with submit.sessionmaker() as session:
+    with submit.sessionmaker() as session, svc.idempotency_guard(who.owner, idempotency_key):
         sub = await read(
             svc.prepare,
             session,
@@ -77,6 +77,8 @@ async def post_simulation(body: SimulationCreate, submit: Submit, idempotency_ke
             idempotency_key=idempotency_key,
             ensemble=body.ensemble,
             overrides=body,
+            owner=who.owner,
+            scope=who.scope,
         )
         row, created = await svc.enqueue_grouped(session, sub, submit.writer, read)
         result = None if created else await read(svc.result_of, session, row.id)
@@ -90,11 +92,12 @@ async def post_simulation(body: SimulationCreate, submit: Submit, idempotency_ke
 @router.get("/simulations", summary="Predictions and ensembles, newest first")
 def list_simulations(
     session: DB,
+    who: Who,
     status: JobStatus = None,
     limit: Limit = 50,
     offset: Offset = 0,
 ):
-    return job_list(session, SIMULATION_KINDS, simulation_json, status, limit, offset)
+    return job_list(session, SIMULATION_KINDS, simulation_json, status, limit, offset, who.scope)
 
 
 @router.get(
@@ -103,9 +106,10 @@ def list_simulations(
 def get_simulation(
     sim_id: PathId,
     session: DB,
+    who: Who,
     points: bool = Query(True, description="Include an ensemble's member points (GeoJSON); false keeps a poll small"),
 ):
-    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation")
+    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     out = simulation_json(row, svc.result_of(session, sim_id), svc.live_progress(session, row))
     if not points and isinstance(out.get("ensemble"), dict) and "points" in out["ensemble"]:
         out["ensemble"] = {k: v for k, v in out["ensemble"].items() if k != "points"}
@@ -113,8 +117,8 @@ def get_simulation(
 
 
 @router.delete("/simulations/{sim_id}", summary="Cancel queued or running work (an ensemble with its chunks)")
-def delete_simulation(sim_id: PathId, session: DB):
-    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation")
+def delete_simulation(sim_id: PathId, session: DB, who: Who):
+    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     return simulation_json(svc.cancel_job(session, row, "simulation"), None)
 
 
@@ -123,8 +127,10 @@ def delete_simulation(sim_id: PathId, session: DB):
     summary="The predicted trajectory as JSON, CSV, GeoJSON or KML",
     responses=TRAJECTORY_FORMATS,
 )
-def get_trajectory(sim_id: PathId, session: DB, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")):
-    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation")
+def get_trajectory(
+    sim_id: PathId, session: DB, who: Who, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")
+):
+    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     result = svc.finished_result(session, row, "simulation", "trajectory")
     tables = unpack_tables(result.trajectory)
     if format == "csv":
@@ -145,8 +151,8 @@ def get_trajectory(sim_id: PathId, session: DB, format: str = Query("json", patt
     response_class=Response,
     responses=PNG,
 )
-def get_plot(sim_id: PathId, session: DB):
-    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation")
+def get_plot(sim_id: PathId, session: DB, who: Who):
+    row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     result = svc.finished_result(session, row, "simulation", "trajectory")
     return Response(
         plot_png(unpack_tables(result.trajectory), result.events, row.plan.get("name", "")), media_type="image/png"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Query, Request
 
-from app.api.deps import DB, Limit, Offset, PathId
+from app.api.deps import DB, Limit, Offset, PathId, Who
 from app.api.problems import problem
 from app.service import predictions as svc
 from app.store.models import SoundingRow
@@ -57,7 +57,7 @@ SOUNDING_BODY = {
 
 @router.post("/soundings", status_code=201, summary="Store a sounding file as it comes", openapi_extra=SOUNDING_BODY)
 async def post_sounding(
-    request: Request, session: DB, format: str | None = Query(None, description="Format; detected if omitted")
+    request: Request, session: DB, who: Who, format: str | None = Query(None, description="Format; detected if omitted")
 ):
     ctype = request.headers.get("content-type", "")
     if ctype.startswith("multipart/form-data"):
@@ -70,16 +70,16 @@ async def post_sounding(
     else:
         data = await request.body()
         source = "body"
-    row = svc.store_sounding(session, data, format, source)
+    row = svc.store_sounding(session, data, format, source, who.owner)
     return {"id": row.id, **row.summary}
 
 
 @router.get("/soundings", summary="Stored soundings")
-def list_soundings(session: DB, limit: Limit = 50, offset: Offset = 0):
-    return {"items": [{"id": r.id, **r.summary} for r in svc.list_soundings(session, limit, offset)]}
+def list_soundings(session: DB, who: Who, limit: Limit = 50, offset: Offset = 0):
+    return {"items": [{"id": r.id, **r.summary} for r in svc.list_soundings(session, limit, offset, who.scope)]}
 
 
 @router.get("/soundings/{sounding_id}", summary="A sounding: summary and levels (SI)")
-def get_sounding(sounding_id: PathId, session: DB):
-    row = svc.get(session, SoundingRow, sounding_id)
+def get_sounding(sounding_id: PathId, session: DB, who: Who):
+    row = svc.get(session, SoundingRow, sounding_id, who.scope)
     return {"id": row.id, **svc.load_sounding(row).summary(levels=True), "warnings": row.summary.get("warnings", [])}

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import BaseModel, Field, ValidationError
 
-from app.api.deps import DB, IdempotencyKey, JobStatus, Limit, Offset, PathId
+from app.api.deps import DB, IdempotencyKey, JobStatus, Limit, Offset, PathId, Who
 from app.api.openapi import PNG, TABLE_FORMATS
 from app.api.problems import problem
 from app.api.views import job_list, study_json
@@ -101,19 +101,22 @@ def presets_are_read_only():
 
 
 @router.post("/studies", status_code=202, summary="Queue a parameter study (split into chunks across workers)")
-def post_study(body: StudyCreate, session: DB, idempotency_key: IdempotencyKey = None):
-    row, created = svc.submit_study(
-        session,
-        body.spec(),
-        plan=body.plan,
-        plan_id=body.plan_id,
-        scenario=body.scenario,
-        preset=body.preset,
-        sounding_id=body.sounding_id,
-        thermal=body.thermal,
-        idempotency_key=idempotency_key,
-        overrides=body,
-    )
+def post_study(body: StudyCreate, session: DB, who: Who, idempotency_key: IdempotencyKey = None):
+    with svc.idempotency_guard(who.owner, idempotency_key):
+        row, created = svc.submit_study(
+            session,
+            body.spec(),
+            plan=body.plan,
+            plan_id=body.plan_id,
+            scenario=body.scenario,
+            preset=body.preset,
+            sounding_id=body.sounding_id,
+            thermal=body.thermal,
+            idempotency_key=idempotency_key,
+            overrides=body,
+            owner=who.owner,
+            scope=who.scope,
+        )
     return JSONResponse(
         study_json(row, None if created else svc.result_of(session, row.id)),
         status_code=202 if created else 200,
@@ -124,22 +127,25 @@ def post_study(body: StudyCreate, session: DB, idempotency_key: IdempotencyKey =
 @router.get("/studies", summary="Parameter studies, newest first")
 def list_studies(
     session: DB,
+    who: Who,
     status: JobStatus = None,
     limit: Limit = 50,
     offset: Offset = 0,
 ):
-    return job_list(session, STUDY_KINDS, study_json, status, limit, offset)
+    return job_list(session, STUDY_KINDS, study_json, status, limit, offset, who.scope)
 
 
 @router.get("/studies/{study_id}", summary="A study: state, progress and, when done, its table")
-def get_study(study_id: PathId, session: DB):
-    row = svc.get_job(session, study_id, STUDY_KINDS, "study")
+def get_study(study_id: PathId, session: DB, who: Who):
+    row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
     return study_json(row, svc.result_of(session, study_id), svc.live_progress(session, row))
 
 
 @router.delete("/studies/{study_id}", summary="Cancel a queued or running study")
-def delete_study(study_id: PathId, session: DB):
-    return study_json(svc.cancel_job(session, svc.get_job(session, study_id, STUDY_KINDS, "study"), "study"), None)
+def delete_study(study_id: PathId, session: DB, who: Who):
+    return study_json(
+        svc.cancel_job(session, svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope), "study"), None
+    )
 
 
 @router.get(
@@ -147,8 +153,8 @@ def delete_study(study_id: PathId, session: DB):
     summary="The study's table as JSON or CSV (one row per point)",
     responses=TABLE_FORMATS,
 )
-def get_study_table(study_id: PathId, session: DB, format: str = Query("json", pattern="^(json|csv)$")):
-    row = svc.get_job(session, study_id, STUDY_KINDS, "study")
+def get_study_table(study_id: PathId, session: DB, who: Who, format: str = Query("json", pattern="^(json|csv)$")):
+    row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
     table = svc.finished_summary(session, row, "study", "table")
     if format == "csv":
         return PlainTextResponse(studies.csv_text(table), media_type="text/csv")
@@ -161,8 +167,8 @@ def get_study_table(study_id: PathId, session: DB, format: str = Query("json", p
     response_class=Response,
     responses=PNG,
 )
-def get_study_plot(study_id: PathId, session: DB):
-    row = svc.get_job(session, study_id, STUDY_KINDS, "study")
+def get_study_plot(study_id: PathId, session: DB, who: Who):
+    row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
     table = svc.finished_summary(session, row, "study", "table")
     title = (row.spec or {}).get("preset") or row.plan.get("name", "")
     return Response(studies.plot_png(table, title), media_type="image/png")

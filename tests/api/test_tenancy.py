@@ -1,0 +1,191 @@
+"""Ownership per API key, Idempotency-Keys scoped per key, the rate limit,
+CORS and retention (issue 15: "no ownership", "exposure", "growth")."""
+
+from datetime import UTC, datetime, timedelta
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlalchemy import select, text
+
+from app.api.guard import RateLimiter
+from app.api.main import create_app
+from app.api.routes.soundings import EXAMPLE_SOUNDING
+from app.cli import main as cli
+from app.service import jobs
+from app.service import predictions as svc
+from app.settings import Settings, parse_api_keys
+from app.store.db import make_engine, make_sessionmaker
+from app.store.migrate import upgrade
+from app.store.models import ResultRow, SimulationRow
+from app.store.retention import prune
+
+KEYS = "alice:key-a,bob:key-b,ops:key-o,key-unnamed"
+A, B, OPS, UNNAMED = ({"X-API-Key": k} for k in ("key-a", "key-b", "key-o", "key-unnamed"))
+FAST = {"scenario": "weather-balloon-totex-1200", "thermal": False}
+
+
+@pytest.fixture()
+def keyed(tmp_path):
+    url = f"sqlite:///{tmp_path}/keys.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url, api_keys=KEYS, admin_keys="ops")))
+    return client, make_sessionmaker(make_engine(url))
+
+
+def test_key_lists_name_admins_and_refuse_mistakes():
+    table = parse_api_keys("alice:a1,b2", "alice")
+    assert table["a1"].owner == "alice" and table["a1"].admin
+    assert table["b2"].owner.startswith("key-") and "b2" not in table["b2"].owner and not table["b2"].admin
+    for spec, admins, says in (
+        ("a:x,a:y", "", "used twice"),
+        ("a:x,b:x", "", "listed twice"),
+        ("bad name:x", "", "name:KEY"),
+        ("a:x", "root", "ADMIN_KEYS names no key"),
+    ):
+        with pytest.raises(ValueError, match=says):
+            parse_api_keys(spec, admins)
+    with pytest.raises(ValueError, match="STRATOPLAN_API_KEYS"):
+        Settings(api_keys="a:x,a:y")  # at start-up, not on the first request
+
+
+def test_each_key_sees_only_its_own_rows_and_an_admin_sees_all(keyed):
+    client, factory = keyed
+    plan = client.post(
+        "/v1/plans", json=client.get("/v1/scenarios/weather-balloon-totex-1200", headers=A).json(), headers=A
+    )
+    assert plan.status_code == 201, plan.text
+    sounding = client.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={**A, "content-type": "text/csv"})
+    sim = client.post("/v1/simulations", json=FAST, headers=A)
+    study = client.post("/v1/studies", json={"preset": "paper-fig21-22-tow-ratio"}, headers=A)
+    assert sounding.status_code == 201 and sim.status_code == 202 and study.status_code == 202
+    ids = {
+        "plans": plan.json()["id"],
+        "soundings": sounding.json()["id"],
+        "simulations": sim.json()["id"],
+        "studies": study.json()["id"],
+    }
+    for resource, ident in ids.items():
+        assert client.get(f"/v1/{resource}/{ident}", headers=A).status_code == 200
+        other = client.get(f"/v1/{resource}/{ident}", headers=B)
+        assert other.status_code == 404 and other.json()["detail"].endswith("not found"), resource
+        assert client.get(f"/v1/{resource}", headers=B).json()["items"] == [], resource
+        assert [i["id"] for i in client.get(f"/v1/{resource}", headers=A).json()["items"]] == [ident]
+        assert [i["id"] for i in client.get(f"/v1/{resource}", headers=OPS).json()["items"]] == [ident]
+        assert client.get(f"/v1/{resource}/{ident}", headers=OPS).status_code == 200
+    # Another key can neither cancel A's work nor build on A's plan or sounding.
+    assert client.delete(f"/v1/simulations/{ids['simulations']}", headers=B).status_code == 404
+    assert client.delete(f"/v1/studies/{ids['studies']}", headers=B).status_code == 404
+    assert client.get(f"/v1/simulations/{ids['simulations']}", headers=A).json()["status"] == "queued"
+    r = client.post("/v1/simulations", json={"plan_id": ids["plans"]}, headers=B)
+    assert r.status_code == 404 and "plan" in r.json()["detail"]
+    r = client.post("/v1/simulations", json={**FAST, "sounding_id": ids["soundings"]}, headers=B)
+    assert r.status_code == 404 and "sounding" in r.json()["detail"]
+    r = client.post("/v1/inflation", json={"plan_id": ids["plans"], "targets": {"ascent_rate_m_s": 5.0}}, headers=B)
+    assert r.status_code == 404 and "plan" in r.json()["detail"]
+    # Rows store the key's name (or a hash of an unnamed key), never the key.
+    client.post("/v1/simulations", json=FAST, headers=UNNAMED)
+    with factory() as s:
+        owners = set(s.execute(select(SimulationRow.owner)).scalars())
+        dump = "\n".join(str(r) for r in s.execute(text("SELECT * FROM simulations")).all())
+    assert "alice" in owners and any(o.startswith("key-") and len(o) == 16 for o in owners)
+    assert "key-a" not in dump.replace("key-", "") and "key-unnamed" not in dump
+
+
+def test_idempotency_keys_are_per_api_key_and_in_flight_repeats_are_409(keyed):
+    client, _ = keyed
+    first_a = client.post("/v1/simulations", json=FAST, headers={**A, "Idempotency-Key": "morning"})
+    first_b = client.post("/v1/simulations", json=FAST, headers={**B, "Idempotency-Key": "morning"})
+    assert first_a.status_code == 202 and first_b.status_code == 202  # two callers, two jobs
+    assert first_a.json()["id"] != first_b.json()["id"]
+    again_a = client.post("/v1/simulations", json=FAST, headers={**A, "Idempotency-Key": "morning"})
+    assert again_a.status_code == 200 and again_a.json()["id"] == first_a.json()["id"]
+    other_body = client.post(
+        "/v1/simulations", json={**FAST, "thermal": True}, headers={**A, "Idempotency-Key": "morning"}
+    )
+    assert other_body.status_code == 422 and other_body.json()["code"] == "idempotency_mismatch"
+    # While a request holding a key is being processed, a repeat of it is a 409.
+    with svc.idempotency_guard("alice", "busy"):
+        r = client.post("/v1/simulations", json=FAST, headers={**A, "Idempotency-Key": "busy"})
+        assert r.status_code == 409 and r.json()["code"] == "idempotency_in_flight"
+        r = client.post(
+            "/v1/studies", json={"preset": "paper-fig21-22-tow-ratio"}, headers={**A, "Idempotency-Key": "busy"}
+        )
+        assert r.status_code == 409
+        assert client.post("/v1/simulations", json=FAST, headers={**B, "Idempotency-Key": "busy"}).status_code == 202
+    assert client.post("/v1/simulations", json=FAST, headers={**A, "Idempotency-Key": "busy"}).status_code == 202
+
+
+def test_the_rate_limit_answers_429_with_retry_after_per_key(tmp_path):
+    url = f"sqlite:///{tmp_path}/rate.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url, api_keys=KEYS, rate_limit_per_minute=3)))
+    codes = [client.get("/v1/simulations", headers=A).status_code for _ in range(4)]
+    assert codes == [200, 200, 200, 429]
+    r = client.get("/v1/plans", headers=A)
+    assert r.status_code == 429 and int(r.headers["retry-after"]) == 20 and r.json()["status"] == 429
+    assert r.headers["content-type"] == "application/problem+json"
+    assert client.get("/v1/simulations", headers=B).status_code == 200  # another key has its own budget
+    assert client.get("/health").status_code == 200  # outside /v1: never limited
+
+
+def test_without_keys_the_limit_is_per_client_address(tmp_path):
+    url = f"sqlite:///{tmp_path}/rate.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url, rate_limit_per_minute=2)))
+    assert [client.get("/v1/plans").status_code for _ in range(3)] == [200, 200, 429]
+
+
+def test_a_token_bucket_refills_at_the_rate():
+    bucket = RateLimiter(60)  # one a second
+    assert all(bucket.take("c", now=0.0) == 0.0 for _ in range(60))
+    assert bucket.take("c", now=0.0) == pytest.approx(1.0)
+    assert bucket.take("c", now=0.5) == pytest.approx(0.5)
+    assert bucket.take("c", now=1.0) == 0.0 and bucket.take("c", now=1.0) > 0
+
+
+def test_cors_allows_exactly_the_configured_origins(tmp_path):
+    url = f"sqlite:///{tmp_path}/cors.db"
+    upgrade(url)
+    plain = TestClient(create_app(Settings(database_url=url)))
+    assert "access-control-allow-origin" not in plain.get("/v1/plans", headers={"Origin": "https://x.example"}).headers
+    client = TestClient(create_app(Settings(database_url=url, api_keys="k", cors_origins="https://ops.example")))
+    pre = client.options(
+        "/v1/simulations",
+        headers={
+            "Origin": "https://ops.example",
+            "Access-Control-Request-Method": "POST",
+            "Access-Control-Request-Headers": "x-api-key,content-type",
+        },
+    )
+    assert pre.status_code == 200 and pre.headers["access-control-allow-origin"] == "https://ops.example"
+    denied = client.get("/v1/plans", headers={"Origin": "https://ops.example"})  # no key: 401, CORS headers kept
+    assert denied.status_code == 401 and denied.headers["access-control-allow-origin"] == "https://ops.example"
+    other = client.get("/v1/plans", headers={"Origin": "https://evil.example", "X-API-Key": "k"})
+    assert other.status_code == 200 and "access-control-allow-origin" not in other.headers
+    with pytest.raises(ValueError, match="STRATOPLAN_CORS_ORIGINS"):
+        Settings(cors_origins="*")
+
+
+def test_retention_prunes_results_and_keeps_the_job(tmp_path, capsys, monkeypatch):
+    url = f"sqlite:///{tmp_path}/keep.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url)))
+    factory = make_sessionmaker(make_engine(url))
+    old, new = (client.post("/v1/simulations", json=FAST).json()["id"] for _ in range(2))
+    while jobs.work_one(factory, "w", 60, 3) is not None:
+        pass
+    with factory() as s:
+        s.get(SimulationRow, old).finished_at = datetime.now(UTC) - timedelta(days=40)
+        s.commit()
+        assert prune(s, timedelta(days=30)) == 1
+        assert s.get(ResultRow, old) is None and s.get(ResultRow, new) is not None
+    sim = client.get(f"/v1/simulations/{old}").json()
+    assert sim["status"] == "succeeded" and sim["pruned_at"].endswith("Z") and "metrics" not in sim
+    gone = client.get(f"/v1/simulations/{old}/trajectory")
+    assert gone.status_code == 410 and gone.json()["code"] == "pruned"
+    assert client.get(f"/v1/simulations/{new}/trajectory").status_code == 200
+    # The command line does the same, on STRATOPLAN_DATABASE_URL.
+    monkeypatch.setenv("STRATOPLAN_DATABASE_URL", url)
+    assert cli(["prune", "--older-than-days", "0"]) == 0
+    assert "pruned the results of 1 job(s)" in capsys.readouterr().out
+    assert client.get(f"/v1/simulations/{new}/trajectory").status_code == 410
