@@ -1,0 +1,47 @@
+"""Build app/export/data/world-50m.json, the offline map layer, from the npm
+package world-atlas@2 (Natural Earth 4.1.0 admin-0 countries, 1:50m, public
+domain; the package is ISC): every arc of its topology (coastlines and
+borders, each once) as a GeoJSON MultiLineString in degrees, 3 decimals
+(~100 m, finer than the 1:50m source).
+
+    npm install world-atlas@2 && python tools/world_lines.py node_modules/world-atlas/countries-50m.json
+"""
+
+import json
+import sys
+from pathlib import Path
+
+OUT = Path(__file__).resolve().parents[1] / "app" / "export" / "data" / "world-50m.json"
+
+
+def arcs_as_lines(topology: dict) -> list[list[list[float]]]:
+    (sx, sy), (tx, ty) = topology["transform"]["scale"], topology["transform"]["translate"]
+    lines = []
+    for arc in topology["arcs"]:
+        x = y = 0
+        line = []
+        for dx, dy in arc:  # quantized, delta-encoded (TopoJSON spec 2.1.4)
+            x, y = x + dx, y + dy
+            point = [round(x * sx + tx, 3), round(y * sy + ty, 3)]
+            if not line or point != line[-1]:
+                line.append(point)
+        if len(line) > 1:
+            lines.append(line)
+    return lines
+
+
+def main(src: str) -> None:
+    topology = json.loads(Path(src).read_text())
+    doc = {
+        "type": "Feature",
+        "properties": {
+            "source": "Natural Earth 4.1.0 admin-0 countries 1:50m (public domain), via world-atlas@2 (ISC)",
+        },
+        "geometry": {"type": "MultiLineString", "coordinates": arcs_as_lines(topology)},
+    }
+    OUT.write_text(json.dumps(doc, separators=(",", ":")))
+    print(f"{OUT}: {OUT.stat().st_size} bytes, {len(doc['geometry']['coordinates'])} lines")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
