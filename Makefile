@@ -3,17 +3,34 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+LOCK := requirements.lock
+LOCK_VENV := $(VENV)/lock-tools
+LOCK_FLAGS ?= --upgrade
 
-.PHONY: run demo serve migrate worker test check format bench install clean
+.PHONY: run demo serve migrate worker test check format bench install lock clean
 
-$(STAMP): pyproject.toml
+# The exact versions (and hashes) of every dependency, the test and postgres extras included, then
+# the project itself without resolving anything again; pip check fails when pyproject.toml asks for
+# something $(LOCK) lacks (run make lock).
+$(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet --require-hashes -r $(LOCK)
+	$(PY) -m pip install --quiet --no-deps -e .
+	$(PY) -m pip check
 	$(PY) -m app.warmup
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# Resolve $(LOCK) again from pyproject.toml: the newest versions it allows, with their hashes
+# (LOCK_FLAGS= keeps the pins that still fit). pip-tools lives in a venv of its own under $(VENV).
+lock:
+	$(PYTHON) -m venv $(LOCK_VENV)
+	$(LOCK_VENV)/bin/python -m pip install --quiet pip==26.3.1 pip-tools==7.7.0
+	CUSTOM_COMPILE_COMMAND="make lock" $(LOCK_VENV)/bin/python -m piptools compile --quiet $(LOCK_FLAGS) \
+	    --generate-hashes --allow-unsafe --strip-extras --no-emit-index-url --no-emit-find-links \
+	    --extra test --extra postgres --output-file $(LOCK) pyproject.toml
 
 # The product on its embedded default: migrate ./var/stratoplan.db, then the API and one worker.
 run: serve
