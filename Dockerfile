@@ -1,24 +1,33 @@
 # stratoplan: one image; its command is api, worker or migrate (docker/entrypoint.sh).
-FROM python:3.11-slim
+# An exact patch release of the Python that requirements.lock is resolved for (make lock).
+FROM python:3.11.7-slim-bookworm
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
     NUMBA_CACHE_DIR=/tmp/numba-cache \
     STRATOPLAN_DATABASE_URL=sqlite:////srv/stratoplan/var/stratoplan.db
 
 WORKDIR /srv/stratoplan
+# The exact versions and hashes first (psycopg for PostgreSQL included), in a layer of their own
+# that a change to the code does not rebuild; then the project alone.
+COPY requirements.lock ./
+RUN pip install --no-deps --require-hashes -r requirements.lock
 COPY pyproject.toml README.md alembic.ini ./
 COPY app ./app
 COPY migrations ./migrations
 COPY docker/entrypoint.sh /usr/local/bin/stratoplan-entrypoint
-RUN pip install '.[postgres]' \
+RUN pip install --no-deps . \
+ && pip check \
  && python -m app.warmup   # flies a few plans so numba compiles every kernel into the image's cache
 
 RUN useradd --create-home --uid 10001 stratoplan && mkdir -p /srv/stratoplan/var /tmp/numba-cache \
  && chown -R stratoplan /srv/stratoplan/var /tmp/numba-cache
 USER stratoplan
 
+# No HEALTHCHECK here: the one image also runs the worker and migrate, which serve no HTTP;
+# docker-compose.yml gives the api and worker services each their own.
 EXPOSE 8000
 ENTRYPOINT ["stratoplan-entrypoint"]
 CMD ["api"]
