@@ -1,7 +1,9 @@
-# Untested here (no Docker engine on this machine).
+# Untested here (no Docker engine on this machine); tests/test_deploy.py validates it against the compose spec.
 #   docker compose up                          SQLite on a shared volume: migrate once, then the API and a worker
-#   docker compose --profile postgres up       PostgreSQL, and the API and workers pointed at it
 #   docker compose up --scale worker=4         more workers
+#   PostgreSQL: the profile starts it, the URL points migrate, the API and the workers at it (x-app below):
+#   STRATOPLAN_DATABASE_URL=postgresql+psycopg://stratoplan:stratoplan@postgres:5432/stratoplan \
+#     docker compose --profile postgres up
 x-app: &app
   build: .
   environment:
@@ -14,6 +16,12 @@ services:
     <<: *app
     command: ["migrate"]
     restart: "no"
+    depends_on:
+      # With the postgres profile, migrate waits until PostgreSQL accepts connections; without it
+      # (SQLite) the dependency is dropped: required: false needs Compose 2.20 or later.
+      postgres:
+        condition: service_healthy
+        required: false
 
   api:
     <<: *app
@@ -24,6 +32,17 @@ services:
     depends_on:
       migrate:
         condition: service_completed_successfully
+    healthcheck:
+      # /health answers 200 while the database does; python:slim has no curl.
+      test:
+        - CMD
+        - python
+        - -c
+        - "import os, sys, urllib.request; port = os.environ.get('STRATOPLAN_PORT', '8000'); sys.exit(urllib.request.urlopen('http://127.0.0.1:' + port + '/health', timeout=5).status != 200)"
+      interval: 10s
+      timeout: 6s
+      retries: 3
+      start_period: 30s
 
   worker:
     <<: *app
@@ -33,10 +52,25 @@ services:
     depends_on:
       migrate:
         condition: service_completed_successfully
+    healthcheck:
+      # The entrypoint execs the worker, so it is PID 1: check that it is `python -m app.worker`
+      # and neither stopped nor a zombie. (Its database heartbeat shows in the API's /health.)
+      test:
+        - CMD
+        - python
+        - -c
+        - "import sys; argv = open('/proc/1/cmdline', 'rb').read().split(bytes(1)); state = open('/proc/1/stat').read().rsplit(')', 1)[1].split()[0]; sys.exit(0 if b'app.worker' in argv and state not in 'TtZX' else 1)"
+      interval: 30s
+      timeout: 5s
+      retries: 3
+      start_period: 10s
 
   postgres:
-    image: postgres:16
+    # An exact minor tag. Tags are rebuilt for Debian fixes; pin a digest (postgres:16.6-bookworm@sha256:...)
+    # from `docker buildx imagetools inspect` where a registry is reachable (none is from here).
+    image: postgres:16.6-bookworm
     profiles: ["postgres"]
+    restart: unless-stopped
     environment:
       POSTGRES_USER: stratoplan
       POSTGRES_PASSWORD: stratoplan
@@ -44,13 +78,11 @@ services:
     volumes:
       - pgdata:/var/lib/postgresql/data
     healthcheck:
-      test: ["CMD-SHELL", "pg_isready -U stratoplan"]
+      test: ["CMD-SHELL", "pg_isready -U stratoplan -d stratoplan"]
       interval: 2s
       timeout: 3s
       retries: 30
 
-# With the postgres profile, run: STRATOPLAN_DATABASE_URL=postgresql+psycopg://stratoplan:stratoplan@postgres:5432/stratoplan \
-#   docker compose --profile postgres up
 volumes:
   var:
   pgdata:
