@@ -42,7 +42,7 @@ services:
       interval: 10s
       timeout: 6s
       retries: 3
-      start_period: 30s
+      start_period: 60s
 
   worker:
     <<: *app
