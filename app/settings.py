@@ -99,6 +99,11 @@ class Settings(BaseSettings):
     rate_limit_per_minute : int
         Requests per minute per key (per client address without keys) before
         429; 0 turns the limit off.
+    tile_url : str
+        Online map tiles for the launch page ({z}/{x}/{y} template); none by
+        default: the page draws its own coastlines, offline.
+    tile_attribution : str
+        The tiles' attribution, shown on the map.
     retention_days : float
         Results and trajectories of jobs finished longer ago than this are
         pruned by the workers (the jobs' rows stay); 0 keeps them forever [d].
@@ -128,6 +133,8 @@ class Settings(BaseSettings):
     cors_origins: str = ""
     rate_limit_per_minute: int = Field(0, ge=0, le=1_000_000)
     retention_days: float = Field(0.0, ge=0.0, le=36_500.0)
+    tile_url: str = Field("", pattern=r"^(https?://\S*\{z\}\S*\{x\}\S*\{y\}\S*)?$")
+    tile_attribution: str = ""
     max_body_bytes: int = 5_000_000
     lease_s: float = 60.0
     max_attempts: int = 3

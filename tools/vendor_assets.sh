@@ -18,6 +18,9 @@ cp "$n/leaflet/dist/images/"* "$v/leaflet/images/"
 # The bundles end with a source-map comment; the maps are not shipped.
 sed -i '/^\/\/# sourceMappingURL=/d' "$v/swagger-ui/swagger-ui-bundle.js" "$v/redoc/redoc.standalone.js" "$v/leaflet/leaflet.js"
 sed -i 's#/\*\# sourceMappingURL=[^*]*\*/##' "$v/swagger-ui/swagger-ui.css"
+# ReDoc's sidebar footer loads its logo from cdn.redoc.ly; an empty data URL
+# fails to load, and ReDoc then hides the image: no request leaves the host.
+sed -i 's#https://cdn.redoc.ly/redoc/logo-mini.svg#data:,#' "$v/redoc/redoc.standalone.js"
 printf 'swagger-ui-dist %s\nredoc %s\nleaflet %s\nworld-atlas %s\n' "$SWAGGER_UI" "$REDOC" "$LEAFLET" "$WORLD_ATLAS" > "$v/VERSIONS"
 python3 tools/world_lines.py "$n/world-atlas/countries-50m.json"
 rm -rf "$work"

@@ -16,6 +16,7 @@ from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.staticfiles import StaticFiles
 
 from app.api.deps import Submitter
 from app.api.guard import Guard
@@ -24,6 +25,7 @@ from app.api.problems import PROBLEM, add_handlers, problem
 from app.api.routes import ROOT_ROUTERS, V1_ROUTERS
 from app.api.routes.soundings import EXAMPLE_SOUNDING as _EXAMPLE_SOUNDING  # noqa: F401 (bench/load.py imports it)
 from app.api.routes.soundings import SOUNDING_BODY
+from app.api.routes.web import STATIC
 from app.logs import configure_logging, get_logger
 from app.service import predictions as svc
 from app.settings import Settings
@@ -92,6 +94,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         title="stratoplan",
         version="0.1.0",
         lifespan=lifespan,
+        docs_url=None,  # served from the package's own assets: app.api.routes.web
+        redoc_url=None,
         description="Flight predictions for high-altitude balloon launches: soundings, plans, simulations, GO/NO-GO.",
     )
     # What the dependencies (app.api.deps) hand the routes.
@@ -120,6 +124,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(router, prefix="/v1")
     for router in ROOT_ROUTERS:
         app.include_router(router)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
     declare_api_keys(app, keys_required=bool(keys))
     return app
 

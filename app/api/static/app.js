@@ -1,0 +1,453 @@
+// The launch page: plain JavaScript over the service's own /v1 API. Times are
+// shown in UTC, as ISO 8601 with Z; units are SI unless labelled.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const BODY_COLOURS = ["#2656c9", "#d9480f", "#2b8a3e", "#862e9c", "#e67700", "#0b7285"];
+const EVENT_COLOURS = { launch: "#222", release: "#862e9c", float_apex: "#2b8a3e", burst: "#c62828", parachute_open: "#e67700", landing: "#000" };
+const state = { config: { keys_required: false }, map: null, layers: null, polling: null };
+
+// ---------------------------------------------------------------- the API
+
+function apiKey() { return localStorage.getItem("stratoplan-api-key") || ""; }
+
+async function api(path, options = {}) {
+  const headers = Object.assign({}, options.headers || {});
+  if (apiKey()) headers["X-API-Key"] = apiKey();
+  const response = await fetch(path, Object.assign({}, options, { headers }));
+  if (!response.ok) {
+    let detail = `${response.status} ${response.statusText}`;
+    try {
+      const problem = await response.json();
+      detail = problem.detail || problem.title || detail;
+      if (response.status === 401) detail += " (enter the API key at the top of the page)";
+    } catch (_) { /* not a problem document */ }
+    const error = new Error(detail);
+    error.status = response.status;
+    throw error;
+  }
+  return response;
+}
+
+const getJSON = async (path) => (await api(path)).json();
+
+function newKey() {
+  if (window.crypto && crypto.randomUUID) return crypto.randomUUID();
+  return "page-" + Date.now().toString(36) + "-" + Math.random().toString(36).slice(2);
+}
+
+// ------------------------------------------------------------- formatting
+
+const utc = (iso) => (iso ? iso.replace("T", " ").replace(/\.\d+Z$/, "Z") : "-");
+const km = (m) => (m == null ? "-" : (m / 1000).toFixed(1) + " km");
+const fixed = (v, d) => (v == null ? "-" : Number(v).toFixed(d));
+
+function latLon(lat, lon) {
+  if (lat == null || lon == null) return "-";
+  return `${Math.abs(lat).toFixed(3)}°${lat >= 0 ? "N" : "S"} ${Math.abs(lon).toFixed(3)}°${lon >= 0 ? "E" : "W"}`;
+}
+
+function bearingDeg(lat1, lon1, lat2, lon2) {
+  const r = Math.PI / 180;
+  const y = Math.sin((lon2 - lon1) * r) * Math.cos(lat2 * r);
+  const x = Math.cos(lat1 * r) * Math.sin(lat2 * r) - Math.sin(lat1 * r) * Math.cos(lat2 * r) * Math.cos((lon2 - lon1) * r);
+  return (Math.atan2(y, x) / r + 360) % 360;
+}
+
+function el(tag, attrs = {}, text) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, v);
+  if (text != null) node.textContent = text;
+  return node;
+}
+
+function showError(message) {
+  const box = $("form-error");
+  box.textContent = message || "";
+  box.hidden = !message;
+}
+
+// ------------------------------------------------------------ the form
+
+async function loadChoices() {
+  const plan = $("plan");
+  plan.replaceChildren();
+  const scenarios = await getJSON("/v1/scenarios");
+  const group = el("optgroup", { label: "Bundled scenarios" });
+  for (const s of scenarios.items) group.append(el("option", { value: "scenario:" + s.name, title: s.description || "" }, s.name));
+  plan.append(group);
+  try {
+    const plans = await getJSON("/v1/plans?limit=100");
+    if (plans.items.length) {
+      const stored = el("optgroup", { label: "Stored plans" });
+      for (const p of plans.items) stored.append(el("option", { value: "plan:" + p.id }, `#${p.id} ${p.name}`));
+      plan.append(stored);
+    }
+    await loadSoundings();
+    await loadRecent();
+  } catch (error) {
+    showError(error.message);
+  }
+}
+
+async function loadSoundings(select) {
+  const box = $("sounding");
+  box.replaceChildren(el("option", { value: "" }, "none: the plan's atmosphere"));
+  const soundings = await getJSON("/v1/soundings?limit=100");
+  for (const s of soundings.items) {
+    const label = `#${s.id} ${s.station || "unnamed"} ${s.observed_at ? utc(s.observed_at) : "(no time)"}`;
+    box.append(el("option", { value: String(s.id) }, label));
+  }
+  if (select != null) box.value = String(select);
+}
+
+async function uploadSounding(file) {
+  showError("");
+  try {
+    const text = await file.text();
+    const response = await api("/v1/soundings", { method: "POST", headers: { "Content-Type": "text/plain" }, body: text });
+    const stored = await response.json();
+    await loadSoundings(stored.id);
+    if (stored.warnings && stored.warnings.length) showError("Sounding stored, with warnings:\n" + stored.warnings.join("\n"));
+  } catch (error) {
+    showError(`${file.name}: ${error.message}`);
+  }
+}
+
+function requestBody() {
+  const body = {};
+  const [kind, value] = $("plan").value.split(/:(.*)/s);
+  if (kind === "scenario") body.scenario = value; else body.plan_id = Number(value);
+  if ($("sounding").value) body.sounding_id = Number($("sounding").value);
+  if ($("thermal").value) body.thermal = $("thermal").value === "true";
+  if ($("launch-time").value) body.launch_time_utc = $("launch-time").value + ($("launch-time").value.length === 16 ? ":00Z" : "Z");
+  const lat = $("site-lat").value, lon = $("site-lon").value, elev = $("site-elev").value;
+  if (lat !== "" || lon !== "" || elev !== "") {
+    if (lat === "" || lon === "") throw new Error("launch site: give both latitude and longitude");
+    body.launch_site = { latitude_deg: Number(lat), longitude_deg: Number(lon), elevation_m: elev === "" ? 0 : Number(elev) };
+  }
+  const members = Number($("members").value || 0);
+  if (members > 0) body.ensemble = { members, seed: Number($("seed").value || 0) };
+  return body;
+}
+
+async function submit(event) {
+  event.preventDefault();
+  showError("");
+  let body;
+  try { body = requestBody(); } catch (error) { showError(error.message); return; }
+  $("submit").disabled = true;
+  try {
+    const response = await api("/v1/simulations", {
+      method: "POST",
+      headers: { "Content-Type": "application/json", "Idempotency-Key": newKey() },
+      body: JSON.stringify(body),
+    });
+    const job = await response.json();
+    history.pushState(null, "", "?simulation=" + job.id);
+    await open(job.id);
+    loadRecent();
+  } catch (error) {
+    showError(error.message);
+  } finally {
+    $("submit").disabled = false;
+  }
+}
+
+async function loadRecent() {
+  const list = $("recent");
+  const jobs = await getJSON("/v1/simulations?limit=15");
+  list.replaceChildren();
+  for (const job of jobs.items) {
+    const verdict = job.verdict ? job.verdict.verdict : job.status;
+    const li = el("li", { "data-id": job.id }, `#${job.id} ${job.plan_name || ""}${job.kind === "ensemble" ? " (ensemble)" : ""}`);
+    li.append(el("span", { class: "st" }, verdict));
+    li.addEventListener("click", () => { history.pushState(null, "", "?simulation=" + job.id); open(job.id); });
+    list.append(li);
+  }
+}
+
+// ---------------------------------------------------------- a simulation
+
+async function open(id) {
+  clearTimeout(state.polling);
+  showError("");
+  let job;
+  try {
+    job = await getJSON(`/v1/simulations/${id}?points=false`);
+  } catch (error) {
+    showError(`simulation ${id}: ${error.message}`);
+    return;
+  }
+  const live = job.status === "queued" || job.status === "running";
+  $("progress").hidden = !live;
+  if (live) {
+    $("progress-bar").value = job.progress || 0;
+    $("progress-text").textContent = `#${job.id} ${job.status} ${Math.round(100 * (job.progress || 0))} %`;
+    state.polling = setTimeout(() => open(id), 1000);
+    return;
+  }
+  if (job.status !== "succeeded") {
+    showError(`simulation ${id} ${job.status}${job.error ? ": " + job.error : ""}`);
+    return;
+  }
+  if (job.kind === "ensemble") job = await getJSON(`/v1/simulations/${id}`);
+  const track = await getJSON(`/v1/simulations/${id}/trajectory?format=geojson`);
+  render(job, track);
+  loadRecent();
+}
+
+function render(job, track) {
+  $("empty").hidden = true;
+  $("shown").hidden = false;
+  renderVerdict(job);
+  renderMap(job, track);
+  renderChart(track);
+  renderEvents(job);
+  renderLanding(job);
+  $("warnings").replaceChildren(...(job.warnings || []).map((w) => el("li", {}, w)));
+  renderDownloads(job);
+  document.body.dataset.simulation = String(job.id);
+}
+
+function renderVerdict(job) {
+  const box = $("verdict");
+  box.replaceChildren();
+  const v = job.verdict || {};
+  const badge = el("span", { class: "badge " + (v.verdict || "pending"), id: "verdict-badge" }, v.verdict || job.status);
+  box.append(badge);
+  const ensemble = job.ensemble && job.ensemble.p_go != null ? ` · P(GO) ${(100 * job.ensemble.p_go).toFixed(0)} % of ${job.ensemble.members} members` : "";
+  box.append(el("span", {}, `#${job.id} ${job.plan_name || ""} · launch ${utc(job.metrics && job.metrics.launch_time_utc)}${ensemble}`));
+  const criteria = v.criteria || (v.nominal && v.nominal.criteria) || [];
+  if (criteria.length) {
+    const table = el("table", { id: "criteria" });
+    const head = el("tr");
+    head.append(el("th", {}, "criterion"), el("th", {}, "value"), el("th", {}, "threshold"), el("th", {}, ""));
+    table.append(head);
+    for (const c of criteria) {
+      const row = el("tr");
+      const unit = c.unit ? " " + c.unit : "";
+      const show = (x) => (typeof x === "number" ? Number(x.toPrecision(5)) + unit : String(x));
+      row.append(el("td", {}, c.name), el("td", {}, show(c.value)), el("td", {}, show(c.threshold)), el("td", { class: c.ok ? "ok" : "fail" }, c.ok ? "ok" : "FAIL"));
+      table.append(row);
+    }
+    box.append(table);
+  }
+}
+
+function ensureMap() {
+  if (state.map) return state.map;
+  const map = L.map("map", { worldCopyJump: true, preferCanvas: false });
+  L.control.scale({ imperial: false }).addTo(map);
+  if (state.config.tile_url) {
+    L.tileLayer(state.config.tile_url, { attribution: state.config.tile_attribution || "", maxZoom: 18 }).addTo(map);
+  }
+  // The offline layer: Natural Earth coastlines and borders, drawn on a canvas (thousands of lines).
+  fetch("/ui/world.json").then((r) => r.json()).then((world) => {
+    L.geoJSON(world, { renderer: L.canvas(), interactive: false, style: { color: "#6b7a8f", weight: 1 } }).addTo(map).bringToBack();
+  });
+  map.setView([20, 0], 2);
+  state.map = map;
+  return map;
+}
+
+function renderMap(job, track) {
+  const map = ensureMap();
+  map.invalidateSize(); // the map's box was hidden until now
+  if (state.layers) state.layers.remove();
+  const layers = L.featureGroup().addTo(map);
+  state.layers = layers;
+  const bodies = [];
+  for (const f of track.features) {
+    const p = f.properties || {};
+    if (f.geometry.type === "LineString") {
+      const colour = BODY_COLOURS[bodies.length % BODY_COLOURS.length];
+      bodies.push(p.body);
+      L.polyline(f.geometry.coordinates.map((c) => [c[1], c[0]]), { color: colour, weight: 3, className: "track track-" + p.body })
+        .bindTooltip(`${p.body} track`).addTo(layers);
+    }
+  }
+  for (const f of track.features) {
+    const p = f.properties || {};
+    const g = f.geometry;
+    if (g.type === "Point" && p.kind && EVENT_COLOURS[p.kind]) {
+      const [lon, lat] = g.coordinates;
+      const ends = p.kind === "landing" || p.kind === "launch";
+      const marker = L.circleMarker([lat, lon], { radius: ends ? 7 : 5, color: EVENT_COLOURS[p.kind], fillOpacity: 0.9, className: "event event-" + p.kind });
+      const label = `${p.kind} (${p.body}) ${utc(p.time_utc)} · ${fixed(p.altitude_m, 0)} m`;
+      // Launch and landings are labelled on the map; the other events on hover (they crowd near float).
+      marker.bindTooltip(ends ? `${p.kind === "launch" ? "launch" : p.body + " lands"} ${utc(p.time_utc).slice(11)}` : label,
+        ends ? { permanent: true, direction: p.kind === "launch" ? "left" : "right", className: "event-label" } : {});
+      marker.addTo(layers);
+    } else if (p.kind === "keep_out_zone") {
+      L.geoJSON(f, { style: { color: "#c62828", weight: 2, fillOpacity: 0.15, dashArray: "4 3" } }).bindTooltip(`keep-out: ${p.name}`).addTo(layers);
+    } else if (p.kind === "ground_station") {
+      const [lon, lat] = g.coordinates;
+      L.circle([lat, lon], { radius: p.max_range_m, color: "#0b7285", weight: 1, fill: false, dashArray: "6 4", className: "station-range" }).addTo(layers);
+      L.circleMarker([lat, lon], { radius: 5, color: "#0b7285", fillOpacity: 1 }).bindTooltip(`ground station, range ${km(p.max_range_m)}`).addTo(layers);
+    }
+  }
+  const ensemble = job.ensemble || {};
+  if (ensemble.dispersion) {
+    L.geoJSON(ensemble.dispersion, {
+      style: (f) => ({ color: "#e03131", weight: 2, fill: false, dashArray: f.properties.sigma === 2 ? "5 4" : null, className: "ellipse" }),
+      onEachFeature: (f, layer) => layer.bindTooltip(ellipseLabel(f.properties)),
+    }).addTo(layers);
+  }
+  if (ensemble.points) {
+    L.geoJSON(ensemble.points, {
+      pointToLayer: (f, latlng) => L.circleMarker(latlng, { radius: 3, weight: 1, color: f.properties.verdict === "GO" ? "#1b8a3a" : "#c62828", fillOpacity: 0.7, className: "member" }),
+    }).addTo(layers);
+  }
+  const bounds = layers.getBounds();
+  if (bounds.isValid()) map.fitBounds(bounds.pad(0.15));
+  renderLegend(bodies, Boolean(ensemble.dispersion));
+}
+
+function ellipseLabel(p) {
+  return `${p.sigma}σ ${p.point} ellipse (${(100 * p.coverage_of_normal).toFixed(0)} % of a normal spread, ${p.members} members)<br>` +
+    `${km(p.semi_major_m)} × ${km(p.semi_minor_m)}, major axis at ${fixed(p.major_axis_azimuth_deg, 0)}°`;
+}
+
+function renderLegend(bodies, ellipses) {
+  if (state.legend) state.legend.remove();
+  const legend = L.control({ position: "topright" });
+  legend.onAdd = () => {
+    const div = L.DomUtil.create("div", "leaflet-bar");
+    div.style.background = "#fff";
+    div.style.padding = "4px 8px";
+    div.innerHTML = bodies.map((b, i) => `<div><span style="color:${BODY_COLOURS[i % BODY_COLOURS.length]}">━━</span> ${b}</div>`).join("") +
+      (ellipses ? '<div><span style="color:#e03131">━━</span> 1σ · <span style="color:#e03131">╍╍</span> 2σ landing</div>' +
+        '<div><span style="color:#1b8a3a">●</span> GO · <span style="color:#c62828">●</span> NO-GO member</div>' : "");
+    return div;
+  };
+  legend.addTo(state.map);
+  state.legend = legend;
+}
+
+function renderChart(track) {
+  const lines = track.features.filter((f) => f.geometry.type === "LineString");
+  const series = lines.map((f) => ({
+    body: f.properties.body,
+    t: (f.properties.coordinate_times_utc || []).map((s) => Date.parse(s)),
+    z: f.geometry.coordinates.map((c) => c[2] || 0),
+  }));
+  const all = series.flatMap((s) => s.t);
+  if (!all.length) { $("chart").replaceChildren(); return; }
+  const t0 = Math.min(...all), t1 = Math.max(...all);
+  const zMax = Math.max(1, ...series.flatMap((s) => s.z));
+  const W = 900, H = 220, left = 60, right = 10, top = 10, bottom = 30;
+  const x = (t) => left + ((t - t0) / Math.max(1, t1 - t0)) * (W - left - right);
+  const y = (z) => top + (1 - z / zMax) * (H - top - bottom);
+  const ns = "http://www.w3.org/2000/svg";
+  const svg = document.createElementNS(ns, "svg");
+  svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+  svg.setAttribute("id", "altitude-chart");
+  const add = (tag, attrs, text) => {
+    const n = document.createElementNS(ns, tag);
+    for (const [k, v] of Object.entries(attrs)) n.setAttribute(k, v);
+    if (text != null) n.textContent = text;
+    svg.append(n);
+    return n;
+  };
+  add("line", { x1: left, y1: H - bottom, x2: W - right, y2: H - bottom, class: "axis" });
+  add("line", { x1: left, y1: top, x2: left, y2: H - bottom, class: "axis" });
+  const step = niceStep(zMax / 5);
+  for (let z = 0; z <= zMax; z += step) {
+    add("text", { x: left - 6, y: y(z) + 4, "text-anchor": "end" }, (z / 1000).toFixed(step < 1000 ? 1 : 0) + " km");
+    add("line", { x1: left, y1: y(z), x2: W - right, y2: y(z), stroke: "#eee" });
+  }
+  const span = t1 - t0;
+  const tick = [600e3, 1800e3, 3600e3, 7200e3, 21600e3, 43200e3, 86400e3].find((s) => span / s <= 8) || 86400e3;
+  for (let t = Math.ceil(t0 / tick) * tick; t <= t1; t += tick) {
+    add("text", { x: x(t), y: H - bottom + 16, "text-anchor": "middle" }, new Date(t).toISOString().slice(11, 16) + "Z");
+  }
+  add("text", { x: W - right, y: H - 2, "text-anchor": "end" }, "UTC, " + new Date(t0).toISOString().slice(0, 10));
+  series.forEach((s, i) => {
+    const step = Math.max(1, Math.floor(s.t.length / 1500));
+    const pts = [];
+    for (let k = 0; k < s.t.length; k += step) pts.push(`${x(s.t[k]).toFixed(1)},${y(s.z[k]).toFixed(1)}`);
+    add("polyline", { points: pts.join(" "), fill: "none", stroke: BODY_COLOURS[i % BODY_COLOURS.length], "stroke-width": 2, class: "altitude" });
+  });
+  $("chart").replaceChildren(svg);
+}
+
+function niceStep(raw) {
+  const p = Math.pow(10, Math.floor(Math.log10(raw)));
+  return [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw) || 10 * p;
+}
+
+function renderEvents(job) {
+  const body = $("events").tBodies[0];
+  body.replaceChildren();
+  for (const e of job.events || []) {
+    const row = el("tr");
+    row.append(el("td", {}, e.kind), el("td", {}, e.body), el("td", {}, utc(e.time_utc)), el("td", {}, fixed(e.altitude_m, 0)), el("td", {}, latLon(e.latitude_deg, e.longitude_deg)));
+    body.append(row);
+  }
+}
+
+function renderLanding(job) {
+  const events = job.events || [];
+  const launch = events.find((e) => e.kind === "launch");
+  const parts = events.filter((e) => e.kind === "landing").map((e) => {
+    const from = launch ? ` · ${km(distanceM(launch, e))} at ${bearingDeg(launch.latitude_deg, launch.longitude_deg, e.latitude_deg, e.longitude_deg).toFixed(0)}° from launch` : "";
+    return `${e.body} lands ${utc(e.time_utc)} at ${latLon(e.latitude_deg, e.longitude_deg)}${from}`;
+  });
+  $("landing").textContent = parts.join("; ") || "No body lands within the simulated time.";
+}
+
+function distanceM(a, b) {
+  const r = Math.PI / 180, R = 6371008.8;
+  const dlat = (b.latitude_deg - a.latitude_deg) * r, dlon = (b.longitude_deg - a.longitude_deg) * r;
+  const h = Math.sin(dlat / 2) ** 2 + Math.cos(a.latitude_deg * r) * Math.cos(b.latitude_deg * r) * Math.sin(dlon / 2) ** 2;
+  return 2 * R * Math.asin(Math.sqrt(h));
+}
+
+function renderDownloads(job) {
+  const box = $("downloads");
+  box.replaceChildren(el("b", {}, "Download: "));
+  const files = [["CSV", "trajectory?format=csv", "csv"], ["GeoJSON", "trajectory?format=geojson", "geojson"], ["KML", "trajectory?format=kml", "kml"], ["PNG plot", "plot.png", "png"]];
+  for (const [label, path, ext] of files) {
+    const a = el("a", { href: `/v1/simulations/${job.id}/${path}`, download: `stratoplan-${job.id}.${ext}` }, label);
+    a.addEventListener("click", (event) => {
+      if (!apiKey()) return; // a plain link works without a key
+      event.preventDefault();
+      api(a.getAttribute("href")).then((r) => r.blob()).then((blob) => {
+        const url = URL.createObjectURL(blob);
+        const tmp = el("a", { href: url, download: a.getAttribute("download") });
+        document.body.append(tmp);
+        tmp.click();
+        tmp.remove();
+        setTimeout(() => URL.revokeObjectURL(url), 10000);
+      }).catch((error) => showError(error.message));
+    });
+    box.append(a);
+  }
+}
+
+// ------------------------------------------------------------ start up
+
+async function start() {
+  try { state.config = await (await fetch("/ui/config.json")).json(); } catch (_) { /* defaults */ }
+  const keyBox = $("key-box");
+  keyBox.hidden = !state.config.keys_required && !apiKey();
+  $("api-key").value = apiKey();
+  $("api-key").addEventListener("change", (event) => {
+    localStorage.setItem("stratoplan-api-key", event.target.value.trim());
+    loadChoices();
+  });
+  $("plan-form").addEventListener("submit", submit);
+  $("sounding-file").addEventListener("change", (event) => { if (event.target.files[0]) uploadSounding(event.target.files[0]); });
+  window.addEventListener("popstate", route);
+  await loadChoices().catch((error) => showError(error.message));
+  await route();
+  document.body.dataset.ready = "true";
+}
+
+async function route() {
+  const id = new URLSearchParams(location.search).get("simulation");
+  if (id && /^\d+$/.test(id)) await open(Number(id));
+}
+
+start();

@@ -1,0 +1,172 @@
+"""What a person sees, in a real headless Chromium with the network off: the
+API docs (Swagger UI, ReDoc) from the package's own assets, and the launch
+page showing a finished prediction on its map (issue 16)."""
+
+from __future__ import annotations
+
+import io
+import time
+
+import numpy as np
+import pytest
+
+from tests.web.conftest import KEY, finished
+
+WAIT_S = 60
+
+
+def _wait(driver, css: str, count: int = 1, timeout_s: float = WAIT_S):
+    from selenium.webdriver.common.by import By
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        found = driver.find_elements(By.CSS_SELECTOR, css)
+        if len(found) >= count:
+            return found
+        if time.monotonic() > deadline:
+            raise AssertionError(
+                f"{css!r}: {len(found)} of {count} after {timeout_s} s; log: {driver.get_log('browser')}"
+            )
+        time.sleep(0.2)
+
+
+def _other_hosts(driver, base: str) -> list[str]:
+    """Every resource the page fetched from anywhere but the service."""
+    names = driver.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
+    return [n for n in names if not n.startswith(base) and not n.startswith(("data:", "blob:"))]
+
+
+def _not_blank(png: bytes) -> float:
+    """The share of the screenshot's pixels that differ from its commonest colour."""
+    from matplotlib.image import imread
+
+    image = imread(io.BytesIO(png), format="png")[..., :3]
+    flat = (image.reshape(-1, 3) * 255).astype(int)
+    codes = flat[:, 0] * 65536 + flat[:, 1] * 256 + flat[:, 2]
+    commonest = np.bincount(codes).argmax()
+    return float((codes != commonest).mean())
+
+
+@pytest.fixture(scope="module")
+def flights(service):
+    base, _ = service
+    single = finished(base, {"scenario": "paper-exp1-dual", "thermal": False})
+    ensemble = finished(
+        base, {"scenario": "weather-balloon-totex-1200", "thermal": False, "ensemble": {"members": 12, "seed": 3}}
+    )
+    assert single["status"] == ensemble["status"] == "succeeded"
+    return single, ensemble
+
+
+def test_swagger_ui_renders_offline_and_runs_a_request_with_the_key(service, chromium_driver_factory, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    driver = chromium_driver_factory()
+    driver.get(base + "/docs")
+    operations = _wait(driver, ".opblock", count=15)
+    paths = {o.find_element(By.CSS_SELECTOR, ".opblock-summary-path").text for o in operations}
+    assert {"/v1/simulations", "/v1/soundings", "/v1/scenarios"} <= {p.replace("\u200b", "") for p in paths}
+    assert _other_hosts(driver, base) == []
+    # Authorize with the key (X-API-Key), then run GET /v1/scenarios from "Try it out".
+    driver.find_element(By.CSS_SELECTOR, ".auth-wrapper .authorize").click()
+    boxes = _wait(driver, ".auth-container input[type=text], .auth-container input[type=password]")
+    boxes[-1].send_keys(KEY)  # the apiKey scheme (bearer is the first box)
+    driver.find_elements(By.CSS_SELECTOR, ".auth-container .authorize")[-1].click()
+    driver.find_element(By.CSS_SELECTOR, ".modal-ux .close-modal").click()
+    operation = next(
+        o
+        for o in operations
+        if o.find_element(By.CSS_SELECTOR, ".opblock-summary-path").text.replace("\u200b", "") == "/v1/scenarios"
+        and "get" in o.get_attribute("class")
+    )
+    operation.find_element(By.CSS_SELECTOR, ".opblock-summary").click()
+    execute = _wait(driver, ".opblock.is-open .execute")[0]
+    execute.click()
+    status = _wait(driver, ".opblock.is-open .live-responses-table tr.response .response-col_status")[0]
+    assert status.text.strip().startswith("200"), status.text
+    body = driver.find_element(By.CSS_SELECTOR, ".opblock.is-open .live-responses-table .microlight").text
+    assert "weather-balloon-totex-1200" in body
+    (tmp_path / "docs.png").write_bytes(driver.get_screenshot_as_png())
+
+
+def test_redoc_renders_offline(service, chromium_driver_factory):
+    base, _ = service
+    driver = chromium_driver_factory()
+    driver.get(base + "/redoc")
+    sections = _wait(driver, "[data-section-id^='tag/']", count=5)
+    assert sections and "simulations" in driver.page_source
+    assert len(_wait(driver, "[data-section-id^='tag/'][data-section-id*='operation/']", count=15)) >= 15
+    assert _other_hosts(driver, base) == []
+
+
+def _open_page(driver, base: str, query: str = ""):
+    driver.get(base + "/")
+    driver.execute_script("localStorage.setItem('stratoplan-api-key', arguments[0])", KEY)
+    driver.get(base + "/" + query)
+    _wait(driver, "body[data-ready=true]")
+
+
+def test_the_launch_page_shows_a_finished_flight_on_its_map(service, flights, chromium_driver_factory, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    single, _ = flights
+    driver = chromium_driver_factory()
+    _open_page(driver, base, f"?simulation={single['id']}")
+    _wait(driver, f"body[data-simulation='{single['id']}']")
+    assert driver.find_element(By.ID, "verdict-badge").text == single["verdict"]["verdict"] == "GO"
+    criteria = driver.find_elements(By.CSS_SELECTOR, "#criteria td.ok, #criteria td.fail")
+    assert len(criteria) == len(single["verdict"]["criteria"])
+    # Both bodies' tracks and the events are drawn on the map (Leaflet's SVG paths).
+    assert len(_wait(driver, "#map path.track", count=2)) == 2
+    assert _wait(driver, "#map path.event-landing") and _wait(driver, "#map path.event-release")
+    labels = [t.text for t in driver.find_elements(By.CSS_SELECTOR, ".event-label")]
+    assert any(t.startswith("launch 01:30:00Z") for t in labels), labels
+    # The offline coastline layer is a canvas with something drawn on it.
+    _wait(driver, "#map canvas.leaflet-zoom-animated")
+    assert len(driver.find_elements(By.CSS_SELECTOR, "#altitude-chart polyline.altitude")) == 2
+    assert "lands 2025-05-15" in driver.find_element(By.ID, "landing").text
+    events = driver.find_elements(By.CSS_SELECTOR, "#events tbody tr")
+    assert len(events) == len(single["events"]) and all(r.text.count("Z") >= 1 for r in events)
+    png = driver.get_screenshot_as_png()
+    (tmp_path / "page.png").write_bytes(png)
+    assert _not_blank(png) > 0.2
+    assert _other_hosts(driver, base) == []
+
+
+def test_the_launch_page_shows_an_ensembles_dispersion(service, flights, chromium_driver_factory, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    _, ensemble = flights
+    driver = chromium_driver_factory()
+    _open_page(driver, base, f"?simulation={ensemble['id']}")
+    _wait(driver, f"body[data-simulation='{ensemble['id']}']")
+    assert "P(GO)" in driver.find_element(By.ID, "verdict").text
+    assert len(_wait(driver, "#map path.ellipse", count=2)) == 2  # 1 and 2 sigma
+    assert len(_wait(driver, "#map path.member", count=12)) == 12
+    (tmp_path / "ensemble.png").write_bytes(driver.get_screenshot_as_png())
+
+
+def test_a_crew_submits_a_prediction_and_watches_it_finish(service, chromium_driver_factory):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    base, _ = service
+    driver = chromium_driver_factory()
+    _open_page(driver, base)
+    Select(driver.find_element(By.ID, "plan")).select_by_value("scenario:weather-balloon-totex-1200")
+    Select(driver.find_element(By.ID, "thermal")).select_by_value("false")
+    # A datetime-local field's typing order follows the browser's locale; its value is ISO.
+    driver.execute_script("document.getElementById('launch-time').value = '2025-06-01T09:30'")
+    driver.find_element(By.ID, "submit").click()
+    try:
+        badge = _wait(driver, "#verdict-badge.GO, #verdict-badge.NO-GO", timeout_s=90)[0]
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}; the page says: {driver.find_element(By.ID, 'form-error').text!r}") from None
+    assert badge.text in ("GO", "NO-GO")
+    sim_id = driver.execute_script("return new URLSearchParams(location.search).get('simulation')")
+    assert sim_id and driver.find_element(By.TAG_NAME, "body").get_attribute("data-simulation") == sim_id
+    assert "2025-06-01 09:30:00Z" in driver.find_element(By.ID, "events").text
+    assert driver.find_element(By.ID, "form-error").get_attribute("hidden")
