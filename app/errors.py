@@ -122,6 +122,8 @@ class JobLost(ServiceError):
 EXIT_OK = 0
 EXIT_USER_ERROR = 2
 EXIT_FAILURE = 3
+#: ``stratoplan submit --wait``: the prediction's verdict is NO-GO.
+EXIT_NO_GO = 4
 
 
 @dataclass(frozen=True)
