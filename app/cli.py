@@ -1,7 +1,8 @@
 """Command line: ``python -m app.cli`` (installed as ``stratoplan``).
 
 Subcommands: simulate (one flight, or --ensemble N), compare, equilibrium,
-inflate, study, sounding, scenarios. Errors in
+inflate, study, sounding, scenarios, validate, prune; submit and get talk to a
+running service (app.client). Errors in
 the user's input print one line naming the field or file and exit 2.
 """
 
@@ -10,10 +11,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from datetime import UTC, datetime
 
 from app import cli_batches, scenarios
-from app.errors import EXIT_USER_ERROR, PlanError, StratoplanError, error_info
+from app.errors import EXIT_FAILURE, EXIT_NO_GO, EXIT_OK, EXIT_USER_ERROR, PlanError, StratoplanError, error_info
 from app.export.tables import json_safe as _clean
 from app.export.tables import write_trajectory_csv
 from app.soundings import FORMATS, read_sounding_file
@@ -58,21 +60,35 @@ def _fmt(value, scale, digits):
 
 
 def _table(preds) -> str:
+    """The metrics of predictions side by side, one column per prediction."""
+    return _metrics_table([(p.plan.name, p.metrics) for p in preds])
+
+
+def _metrics_table(columns: list[tuple[str, dict]]) -> str:
+    """The metrics table of ``(name, metrics)`` columns: a local prediction's,
+    or a simulation's from the service (its ``plan_name`` and ``metrics``)."""
     label_w = max(len(r[0]) + len(r[3]) + 3 for r in _ROWS)
-    col_w = max(20, *(len(p.plan.name) for p in preds))
-    lines = [" " * label_w + "".join(f"{p.plan.name:>{col_w + 2}}" for p in preds)]
+    col_w = max(20, *(len(name) for name, _ in columns))
+    lines = [" " * label_w + "".join(f"{name:>{col_w + 2}}" for name, _ in columns)]
     for label, key, scale, unit, digits in _ROWS:
         name = f"{label} [{unit}]" if unit else label
         lines.append(
-            f"{name:<{label_w}}" + "".join(f"{_fmt(p.metrics.get(key), scale, digits):>{col_w + 2}}" for p in preds)
+            f"{name:<{label_w}}" + "".join(f"{_fmt(m.get(key), scale, digits):>{col_w + 2}}" for _, m in columns)
         )
-    if len(preds) == 2:
-        a, b = (p.metrics.get("time_to_float_s") for p in preds)
+    if len(columns) == 2:
+        a, b = (m.get("time_to_float_s") for _, m in columns)
         if a and b:
             lines.append(
-                f"{'time-to-float ratio':<{label_w}}{b / a:>{2 * (col_w + 2)}.3f}  ({preds[1].plan.name} / {preds[0].plan.name})"
+                f"{'time-to-float ratio':<{label_w}}{b / a:>{2 * (col_w + 2)}.3f}  ({columns[1][0]} / {columns[0][0]})"
             )
     return "\n".join(lines)
+
+
+def _verdict_lines(verdict: dict, warnings: Sequence[str]) -> list[str]:
+    """``verdict: GO`` (or ``NO-GO (failed: ...)``), then one line per warning."""
+    failed = verdict.get("failed") or []
+    head = f"verdict: {verdict.get('verdict', '-')}" + (f" (failed: {', '.join(failed)})" if failed else "")
+    return [head, *(f"warning: {w}" for w in warnings)]
 
 
 def _thermal_flag(args):
@@ -118,10 +134,7 @@ def cmd_simulate(args) -> int:
     else:
         print(f"{plan.name}: {plan.description}".rstrip(": "))
         print(_table([pred]))
-        v = pred.verdict
-        print(f"verdict: {v['verdict']}" + (f" (failed: {', '.join(v['failed'])})" if v["failed"] else ""))
-        for w in pred.warnings:
-            print(f"warning: {w}")
+        print("\n".join(_verdict_lines(pred.verdict, pred.warnings)))
         if args.csv:
             print(f"trajectory written to {args.csv}")
     return 0
@@ -278,6 +291,227 @@ def cmd_prune(args) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------
+# submit and get: a running service (app.client)
+# --------------------------------------------------------------------------
+
+_SERVICE_NOTE = """\
+The service is --url, else $STRATOPLAN_URL, else http://127.0.0.1:8000; an API key
+in $STRATOPLAN_API_KEY is sent as "Authorization: Bearer KEY".
+"""
+SUBMIT_EPILOG = (
+    _SERVICE_NOTE
+    + """
+exit status:
+  0    GO (or, without --wait, submitted)
+  4    NO-GO
+  3    the job failed or was cancelled; the service unreachable, a 5xx, or
+       still busy (429/503) after the retries; --wait past --timeout-s
+  2    bad input: a file, option or plan the client or the service refuses
+       (a 4xx: the message is its problem document's detail)
+  130  Ctrl-C while waiting (the job goes on)
+"""
+)
+GET_EPILOG = (
+    _SERVICE_NOTE
+    + """
+exit status:
+  0  written
+  3  the service unreachable, a 5xx, or still busy (429/503) after the retries
+  2  bad input: no such simulation, no result yet (409), a bad option (a 4xx:
+     the message is its problem document's detail)
+"""
+)
+
+
+def _service_client(args, deadline_s: float):
+    from app.client import Client
+
+    return Client.from_env(args.url, deadline_s=deadline_s)
+
+
+def _submit_body(args, client) -> dict:
+    """The POST /v1/simulations body of ``submit``'s arguments (all checked
+    here, before anything is sent, except the sounding's upload)."""
+    from pathlib import Path
+
+    target, body = args.target, {}
+    path = Path(target)
+    if path.is_file() or target.endswith(".json") or "/" in target:
+        text = path.read_text(encoding="utf-8")  # OSError: main names the file
+        try:
+            plan = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise PlanError(f"{target} line {exc.lineno}", f"not valid JSON ({exc.msg})") from None
+        if not isinstance(plan, dict):
+            raise PlanError(target, "a plan file holds one JSON object")
+        body["plan"] = plan
+
+        def plan_site() -> dict:
+            return plan.get("launch_site") or {}
+    else:
+        body["scenario"] = target
+
+        def plan_site() -> dict:
+            return client.scenario(target).get("launch_site") or {}
+
+    over = _launch_overrides(args)
+    if "launch_time_utc" in over:
+        body["launch_time_utc"] = over["launch_time_utc"]
+    if "launch_site__latitude_deg" in over:
+        # The service replaces the whole site: without ELEV, keep the plan's elevation (as simulate does).
+        elevation = over.get("launch_site__elevation_m")
+        body["launch_site"] = {
+            "latitude_deg": over["launch_site__latitude_deg"],
+            "longitude_deg": over["launch_site__longitude_deg"],
+            "elevation_m": plan_site().get("elevation_m", 0.0) if elevation is None else elevation,
+        }
+    thermal = _thermal_flag(args)
+    if thermal is not None:
+        body["thermal"] = thermal
+    if args.ensemble is not None:
+        body["ensemble"] = cli_batches.ensemble_spec(args).model_dump(exclude_unset=True)
+    return body
+
+
+def _sounding_id(args, client) -> int | None:
+    """``--sounding``: a bare integer is a stored sounding's id; anything else
+    a file, uploaded as it is (its id then)."""
+    if not args.sounding:
+        return None
+    if args.sounding.isdigit():
+        return int(args.sounding)
+    with open(args.sounding, "rb") as f:
+        data = f.read()
+    stored = client.upload_sounding(data, args.sounding_format)
+    print(
+        f"sounding {args.sounding} stored as {stored['id']}: station {stored.get('station') or '?'}, "
+        f"{stored.get('observed_at') or 'time unknown'}",
+        file=sys.stderr,
+    )
+    for w in stored.get("warnings") or []:
+        print(f"warning: {w}", file=sys.stderr)
+    return int(stored["id"])
+
+
+def _await_job(client, job: dict, progress: bool | None) -> dict:
+    """Poll until the job has finished, with a progress bar on stderr (when it is a terminal)."""
+    bar = cli_batches.ProgressBar(f"simulation {job['id']}", progress)
+    drawn = {"last": -1}
+
+    def show(j: dict) -> None:
+        p = j.get("progress")
+        if not bar.enabled or not isinstance(p, int | float):
+            return
+        done = 100 if j.get("status") == "succeeded" else min(99, int(100 * p))
+        if done != drawn["last"]:
+            bar(done, 100)
+            drawn["last"] = done
+
+    try:
+        return client.wait(job["id"], show)
+    finally:
+        if 0 <= drawn["last"] < 100:
+            bar.stream.write("\n")
+
+
+def _job_outcome(client, job: dict, as_json: bool) -> int:
+    """Print a finished job (its table and verdict, or its JSON); the exit status."""
+    sim_id, status = job["id"], job.get("status")
+    if as_json:
+        if job.get("kind") == "ensemble" and status == "succeeded":
+            job = client.simulation(sim_id)  # the member points, left out of the polls
+        print(json.dumps(job, indent=2))
+    if status != "succeeded":
+        why = job.get("error") or "no reason given"
+        code = f" [{job['error_code']}]" if job.get("error_code") else ""
+        print(f"error: simulation {sim_id} {status}: {why}{code}", file=sys.stderr)
+        return EXIT_FAILURE
+    verdict = job.get("verdict") or {}
+    if not as_json:
+        name = job.get("plan_name") or f"simulation {sim_id}"
+        print(f"simulation {sim_id}: {name}")
+        summary = job.get("ensemble") if job.get("kind") == "ensemble" else None
+        if isinstance(summary, dict) and summary.get("p_go") is not None:
+            needs = next((c["threshold"] for c in verdict.get("criteria") or [] if c.get("name") == "p_go"), None)
+            print(
+                f"{summary.get('members')} members, seed {summary.get('seed')}, P(GO) = {summary['p_go']:.3f}"
+                + (f" (GO needs {needs:g})" if isinstance(needs, int | float) else "")
+                + "; the table is the nominal flight's"
+            )
+            for mode in summary.get("failure_modes") or []:
+                print(f"  {mode.get('criterion')}: {mode.get('explanation')}")
+        if job.get("metrics"):
+            print(_metrics_table([(name, job["metrics"])]))
+        print("\n".join(_verdict_lines(verdict, job.get("warnings") or [])))
+    return EXIT_OK if verdict.get("verdict") == "GO" else EXIT_NO_GO
+
+
+def cmd_submit(args) -> int:
+    client = _service_client(args, args.timeout_s if args.timeout_s is not None else (600.0 if args.wait else 60.0))
+    body = _submit_body(args, client)
+    sounding_id = _sounding_id(args, client)
+    if sounding_id is not None:
+        body["sounding_id"] = sounding_id
+    job, location = client.submit(body)
+    if args.wait:
+        try:
+            done = _await_job(client, job, args.progress)
+        except KeyboardInterrupt:
+            print(f"stopped waiting; simulation {job['id']} goes on (stratoplan get {job['id']})", file=sys.stderr)
+            return 130
+        return _job_outcome(client, done, args.json)
+    if args.json:
+        print(json.dumps(job, indent=2))
+    else:
+        print(f"simulation {job['id']} {job.get('status')}")
+        print(f"Location: {location}")
+    return EXIT_OK
+
+
+def cmd_get(args) -> int:
+    if args.format == "png" and not args.output and sys.stdout.isatty():
+        raise PlanError("--format png", "a PNG is binary: write it with -o FILE (or pipe it)")
+    client = _service_client(args, args.timeout_s)
+    if args.format == "json":
+        data = (json.dumps(client.simulation(args.id), indent=2) + "\n").encode()
+    elif args.format == "png":
+        data = client.plot(args.id)
+    else:
+        data = client.trajectory(args.id, args.format)
+    if args.output:
+        with open(args.output, "wb") as f:
+            f.write(data)
+        print(f"{args.format} of simulation {args.id} written to {args.output}", file=sys.stderr)
+    elif args.format == "png":
+        sys.stdout.flush()
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+    else:
+        sys.stdout.write(data.decode("utf-8"))
+    return EXIT_OK
+
+
+def _job_id(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"a simulation id is a positive integer, not {text!r}")
+    return int(text)
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not 0.0 < value <= 86_400.0:
+        raise argparse.ArgumentTypeError(f"must be more than 0 and at most 86400 s, not {text}")
+    return value
+
+
+def _add_service_arguments(s) -> None:
+    s.add_argument("--url", help="the service (default: $STRATOPLAN_URL, else http://127.0.0.1:8000)")
+
+
 def _days(text: str) -> float:
     value = float(text)
     if not 0.0 <= value <= 36_500.0:
@@ -379,6 +613,64 @@ def build_parser() -> argparse.ArgumentParser:
         "--older-than-days", type=_days, required=True, metavar="N", help="jobs finished more than N days ago [d]"
     )
     pr.set_defaults(func=cmd_prune)
+    fmt = argparse.RawDescriptionHelpFormatter
+    su = sub.add_parser(
+        "submit",
+        help="queue a prediction on a running service (--wait: until it is done, exit 0 GO / 4 NO-GO)",
+        epilog=SUBMIT_EPILOG,
+        formatter_class=fmt,
+    )
+    su.add_argument("target", metavar="SCENARIO|PLAN", help="bundled scenario name (the service's) or a plan JSON file")
+    _add_service_arguments(su)
+    su.add_argument(
+        "--sounding",
+        metavar="FILE|ID",
+        help="fly through this sounding: a file (uploaded to /v1/soundings first) or a stored sounding's id",
+    )
+    su.add_argument("--sounding-format", choices=FORMATS, help="the uploaded file's format (detected if omitted)")
+    su.add_argument(
+        "--launch-time", metavar="T", help="launch at this time instead of the plan's (ISO 8601; no offset: UTC)"
+    )
+    su.add_argument(
+        "--site",
+        metavar="LAT,LON[,ELEV]",
+        help="launch from here instead of the plan's site [deg, deg, m] (no ELEV: the plan's elevation)",
+    )
+    su.add_argument("--no-thermal", action="store_true", help="gas and film at air temperature (isothermal)")
+    su.add_argument("--thermal", action="store_true", help="thermal model on, whatever the plan says")
+    cli_batches.add_ensemble_arguments(su)
+    su.add_argument(
+        "--wait", action="store_true", help="poll until the job is done, then print its metrics and verdict"
+    )
+    su.add_argument("--json", action="store_true", help="print the simulation's JSON (the job's, without --wait)")
+    su.add_argument(
+        "--timeout-s",
+        type=_seconds,
+        metavar="S",
+        help="give up after S seconds, waiting included (default: 600 with --wait, else 60)",
+    )
+    su.set_defaults(func=cmd_submit)
+    ge = sub.add_parser(
+        "get",
+        help="a simulation from a running service: its JSON, trajectory (csv, geojson, kml) or plot (png)",
+        epilog=GET_EPILOG,
+        formatter_class=fmt,
+    )
+    ge.add_argument("id", type=_job_id, metavar="ID", help="the simulation's id (what submit printed)")
+    _add_service_arguments(ge)
+    ge.add_argument(
+        "--format",
+        choices=("json", "csv", "geojson", "kml", "png"),
+        default="json",
+        help="json: the simulation (default); csv, geojson, kml: its trajectory; png: its plot",
+    )
+    ge.add_argument(
+        "-o", "--output", metavar="FILE", help="write to FILE instead of stdout (needed for png on a terminal)"
+    )
+    ge.add_argument(
+        "--timeout-s", type=_seconds, default=60.0, metavar="S", help="give up after S seconds (default 60)"
+    )
+    ge.set_defaults(func=cmd_get)
     return p
 
 
