@@ -16,6 +16,7 @@ from app.schemas.ensemble import EnsembleSpec
 from app.schemas.ids import RowId
 from app.schemas.plan import LaunchOverrides, LaunchPlan
 from app.service import predictions as svc
+from app.store.models import SoundingRow
 
 router = APIRouter(tags=["simulations"])
 SIMULATION_KINDS = ("flight", "ensemble")
@@ -154,6 +155,16 @@ def get_trajectory(
 def get_plot(sim_id: PathId, session: DB, who: Who):
     row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     result = svc.finished_result(session, row, "simulation", "trajectory")
-    return Response(
-        plot_png(unpack_tables(result.trajectory), result.events, row.plan.get("name", "")), media_type="image/png"
+    sounding = None
+    if row.sounding_id is not None:
+        stored = svc.get(session, SoundingRow, row.sounding_id, who.scope)
+        sounding = {"station": stored.station, "observed_at": stored.observed_at}
+    png = plot_png(
+        unpack_tables(result.trajectory),
+        result.events,
+        row.plan.get("name", ""),
+        verdict=result.verdict,
+        ensemble=result.summary if row.kind == "ensemble" else None,
+        sounding=sounding,
     )
+    return Response(png, media_type="image/png")
