@@ -118,8 +118,16 @@ def write_trajectory_csv(result: SimulationResult, path: str | Path) -> None:
     Path(path).write_text(csv_text(trajectory_tables(result)))
 
 
-def geojson(tables, events) -> dict:
-    """A LineString per body (lon, lat, altitude) and a Point per event."""
+#: The ``kind`` of the features an ensemble adds to its GeoJSON (an event Point's kind is its event's).
+DISPERSION_KIND, MEMBER_POINT_KIND = "dispersion_ellipse", "member_point"
+
+
+def geojson(tables, events, ensemble: dict | None = None) -> dict:
+    """A LineString per body (lon, lat, altitude) and a Point per event; for an
+    ensemble (its summary) also its dispersion ellipses (Polygons, kind
+    "dispersion_ellipse", with point, sigma, semi-axes...) and its members'
+    landing and float points (Points, kind "member_point", with member,
+    verdict and point, e.g. "landing:payload")."""
     features = []
     for body, cols in tables.items():
         coords = [
@@ -152,4 +160,13 @@ def geojson(tables, events) -> dict:
                 },
             }
         )
+    for kind, key in ((DISPERSION_KIND, "dispersion"), (MEMBER_POINT_KIND, "points")):
+        for f in ensemble_features(ensemble, key):
+            features.append({**f, "properties": {"kind": kind, **(f.get("properties") or {})}})
     return {"type": "FeatureCollection", "features": features}
+
+
+def ensemble_features(ensemble: dict | None, key: str) -> list[dict]:
+    """The GeoJSON features of an ensemble summary's ``dispersion`` or ``points`` collection ([] for none)."""
+    collection = (ensemble or {}).get(key) or {}
+    return [f for f in collection.get("features") or [] if isinstance(f, dict) and f.get("geometry")]

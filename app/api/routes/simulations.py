@@ -136,11 +136,12 @@ def get_trajectory(
     tables = unpack_tables(result.trajectory)
     if format == "csv":
         return PlainTextResponse(csv_text(tables), media_type="text/csv")
+    ensemble = result.summary if row.kind == "ensemble" else None  # adds its ellipses and members' points
     if format == "geojson":
-        return JSONResponse(json_safe(geojson(tables, result.events)), media_type="application/geo+json")
+        return JSONResponse(json_safe(geojson(tables, result.events, ensemble)), media_type="application/geo+json")
     if format == "kml":
         return Response(
-            kml_text(tables, result.events, row.plan.get("name", "prediction")),
+            kml_text(tables, result.events, row.plan.get("name", "prediction"), ensemble),
             media_type="application/vnd.google-earth.kml+xml",
         )
     return json_safe({b: {c: a.tolist() for c, a in cols.items()} for b, cols in tables.items()})
