@@ -68,3 +68,9 @@ DEBRIS_FRACTION = 0.03
 [-]: the nominal "balloon return fraction" of Sobester et al. 2014 (AIAA J.
 52(4)) as ASTRA 1.4 flies it (astra/simulator.py; its Monte Carlo draws it
 uniformly from 0.03 to 1)."""
+
+TAWHIRI_DESCENT_FACTOR = 1.1045
+"""k of the CUSF Tawhiri parachute descent law v(h) = k v_SL / sqrt(rho(h))
+[sqrt(kg/m3)], with rho from the NASA Glenn atmosphere model: about
+sqrt(rho_SL), so v_SL is the rate at sea level (Tawhiri models.py,
+make_drag_descent)."""

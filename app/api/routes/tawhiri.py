@@ -1,0 +1,138 @@
+"""/api/v1/: the CUSF Tawhiri v1 prediction API (GET, query parameters),
+answered as Tawhiri answers, over stored soundings (app.service.tawhiri)."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+
+from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse, PlainTextResponse
+
+from app.api.deps import DB, Who
+from app.service import tawhiri as T
+
+router = APIRouter(tags=["tawhiri"])
+
+
+def _param(name: str, description: str, kind: str = "number", example=None, required: bool = False) -> dict:
+    schema: dict = {"type": kind}
+    if example is not None:
+        schema["example"] = example
+    return {"name": name, "in": "query", "required": required, "description": description, "schema": schema}
+
+
+POINT = {
+    "type": "object",
+    "properties": {
+        "latitude": {"type": "number", "description": "[deg]"},
+        "longitude": {"type": "number", "description": "[deg], 0 to 360"},
+        "altitude": {"type": "number", "description": "[m MSL]"},
+        "datetime": {"type": "string", "format": "date-time", "description": "RFC 3339, UTC"},
+    },
+}
+ANSWER = {
+    "type": "object",
+    "properties": {
+        "request": {
+            "type": "object",
+            "description": "The request with its defaults filled in, the dataset and version",
+        },
+        "prediction": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "stage": {"type": "string", "enum": ["ascent", "descent", "float"]},
+                    "body": {"type": "string", "description": "profile=stratoplan only: the body flown"},
+                    "trajectory": {"type": "array", "items": POINT},
+                },
+            },
+        },
+        "metadata": {"type": "object", "description": "start_datetime, complete_datetime (RFC 3339)"},
+        "warnings": {"type": "object", "description": "{name: {count, description}}"},
+    },
+}
+ERROR = {
+    "type": "object",
+    "properties": {
+        "error": {
+            "type": "object",
+            "properties": {
+                "type": {"type": "string", "example": "RequestException"},
+                "description": {"type": "string"},
+            },
+        },
+        "metadata": {"type": "object"},
+    },
+}
+OPENAPI = {
+    "parameters": [
+        _param("launch_latitude", "Launch latitude [deg], -90 to 90", example=50.22, required=True),
+        _param("launch_longitude", "Launch longitude [deg], 0 to 360 (east)", example=354.67, required=True),
+        _param("launch_datetime", "Launch time, RFC 3339", "string", "2012-06-22T11:30:00Z", required=True),
+        _param("launch_altitude", "Launch elevation [m MSL]; default: the sounding's lowest level", example=88),
+        _param("profile", "standard_profile (default), float_profile or stratoplan", "string", "standard_profile"),
+        _param("ascent_rate", "Constant ascent rate [m/s]", example=5.0),
+        _param("burst_altitude", "standard_profile: burst altitude [m MSL]", example=30000),
+        _param("descent_rate", "standard_profile: descent rate at sea level [m/s]", example=5.0),
+        _param("float_altitude", "float_profile: float altitude [m MSL]", example=25000),
+        _param("stop_datetime", "float_profile: end of the float, RFC 3339", "string", "2012-06-22T18:00:00Z"),
+        _param(
+            "dataset",
+            "latest (default), a stored sounding's id, or its observation time (RFC 3339)",
+            "string",
+            "latest",
+        ),
+        _param("format", "json (default), csv or kml", "string", "json"),
+        _param("plan_id", "profile=stratoplan: a stored plan's id", "integer"),
+        _param("scenario", "profile=stratoplan: a bundled scenario's name", "string"),
+        _param("thermal", "profile=stratoplan: true or false (default: the plan's)", "string"),
+        _param("version", "API version: 1", "integer", 1),
+    ],
+    "responses": {
+        "200": {
+            "description": "The prediction, as Tawhiri answers it (format=csv: text/csv; format=kml: KML)",
+            "content": {
+                "application/json": {"schema": ANSWER},
+                "text/csv": {"schema": {"type": "string"}},
+                "application/vnd.google-earth.kml+xml": {"schema": {"type": "string"}},
+            },
+        },
+        "400": {
+            "description": "RequestException: a missing or invalid parameter",
+            "content": {"application/json": {"schema": ERROR}},
+        },
+        "404": {
+            "description": "InvalidDatasetException: no such sounding",
+            "content": {"application/json": {"schema": ERROR}},
+        },
+        "422": {
+            "description": "PredictionException: the plan cannot be flown",
+            "content": {"application/json": {"schema": ERROR}},
+        },
+    },
+}
+
+
+def _stamp() -> str:
+    return T.rfc3339(datetime.now(UTC))
+
+
+@router.get("/api/v1/", summary="Tawhiri-compatible prediction (CUSF Tawhiri API v1)", openapi_extra=OPENAPI)
+def tawhiri(request: Request, session: DB, who: Who) -> Response:
+    started = _stamp()
+    try:
+        answer, fmt = T.predict(session, request.query_params, who.scope)
+    except T.TawhiriError as exc:
+        return JSONResponse(
+            {
+                "error": {"type": exc.kind, "description": exc.message},
+                "metadata": {"start_datetime": started, "complete_datetime": _stamp()},
+            },
+            status_code=exc.status,
+        )
+    if fmt == "csv":
+        return PlainTextResponse(T.csv_text(answer), media_type="text/csv")
+    if fmt == "kml":
+        return Response(T.kml_text(answer), media_type="application/vnd.google-earth.kml+xml")
+    return JSONResponse(answer)

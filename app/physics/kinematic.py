@@ -1,0 +1,152 @@
+"""The kinematic balloon model of CUSF Tawhiri, the de-facto prediction API:
+a constant ascent rate, a parachute descent whose rate follows the air
+density, a float at constant altitude; the wind moves the balloon
+horizontally. No mass, gas or drag: what Tawhiri clients ask for.
+
+References
+----------
+- Tawhiri (cuspaceflight/tawhiri, GPL-3), models.py: constant ascent,
+  ``v = 1.1045 v_SL / sqrt(rho(h))`` descent, burst / ground / time
+  terminators, and the wind step dlat = v / R, dlon = u / (R cos lat) with
+  R = Earth radius + altitude. Re-implemented here from its documented
+  behaviour, not copied.
+- NASA Glenn Research Center, "Earth Atmosphere Model" (metric units), the
+  density Tawhiri's descent law uses: troposphere below 11 km, lower
+  stratosphere to 25 km, upper stratosphere above.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .constants import EARTH_RADIUS, TAWHIRI_DESCENT_FACTOR
+
+#: Output step of a stage [s]: Tawhiri's solver step.
+STEP_S = 60.0
+
+Wind = Callable[[float], tuple[float, float]]
+"""u (east), v (north) [m/s] at a geometric altitude [m]."""
+
+
+def nasa_grc_density(altitude_m: float) -> float:
+    """Air density [kg/m3] of the NASA Glenn "Earth Atmosphere Model"."""
+    h = altitude_m
+    if h > 25_000.0:
+        t_c = -131.21 + 0.00299 * h
+        p_kpa = 2.488 * ((t_c + 273.1) / 216.6) ** -11.388
+    elif h > 11_000.0:
+        t_c = -56.46
+        p_kpa = 22.65 * math.exp(1.73 - 0.000157 * h)
+    else:
+        t_c = 15.04 - 0.00649 * h
+        p_kpa = 101.29 * ((t_c + 273.1) / 288.08) ** 5.256
+    return float(p_kpa / (0.2869 * (t_c + 273.1)))
+
+
+def descent_rate(sea_level_rate_m_s: float, altitude_m: float) -> float:
+    """Tawhiri's parachute sink rate at an altitude [m/s, positive down]."""
+    return TAWHIRI_DESCENT_FACTOR * sea_level_rate_m_s / math.sqrt(nasa_grc_density(altitude_m))
+
+
+@dataclass(frozen=True)
+class Point:
+    """One trajectory point: time [s since launch], latitude, longitude [deg], altitude [m]."""
+
+    t_s: float
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float
+
+
+def _drift(lat: float, lon: float, alt: float, wind: Wind) -> tuple[float, float]:
+    """d(lat)/dt, d(lon)/dt [deg/s] carried by the wind."""
+    u, v = wind(alt)
+    r = EARTH_RADIUS + alt
+    return math.degrees(v / r), math.degrees(u / (r * math.cos(math.radians(lat))))
+
+
+def _stage(
+    start: Point,
+    climb: Callable[[float], float],
+    wind: Wind,
+    done: Callable[[Point], float],
+    max_s: float,
+) -> list[Point]:
+    """Integrate one stage with classical RK4 at ``STEP_S`` until ``done``
+    turns positive (a burst, ground or time terminator, as a signed
+    distance to its condition) or ``max_s`` passes; the last point is where
+    ``done`` crosses zero, found by linear interpolation within the step."""
+
+    def rate(p: Point) -> tuple[float, float, float]:
+        dlat, dlon = _drift(p.latitude_deg, p.longitude_deg, p.altitude_m, wind)
+        return dlat, dlon, climb(p.altitude_m)
+
+    def ahead(p: Point, k: tuple[float, float, float], dt: float) -> Point:
+        return Point(p.t_s + dt, p.latitude_deg + k[0] * dt, p.longitude_deg + k[1] * dt, p.altitude_m + k[2] * dt)
+
+    points = [start]
+    p = start
+    while p.t_s - start.t_s < max_s:
+        dt = min(STEP_S, max_s - (p.t_s - start.t_s))
+        k1 = rate(p)
+        k2 = rate(ahead(p, k1, dt / 2))
+        k3 = rate(ahead(p, k2, dt / 2))
+        k4 = rate(ahead(p, k3, dt))
+        k = tuple((a + 2 * b + 2 * c + d) / 6 for a, b, c, d in zip(k1, k2, k3, k4, strict=True))
+        q = ahead(p, k, dt)  # type: ignore[arg-type]
+        before, after = done(p), done(q)
+        if after >= 0.0:
+            f = 0.0 if after == before else -before / (after - before)
+            points.append(
+                Point(
+                    p.t_s + f * dt,
+                    p.latitude_deg + f * (q.latitude_deg - p.latitude_deg),
+                    p.longitude_deg + f * (q.longitude_deg - p.longitude_deg),
+                    p.altitude_m + f * (q.altitude_m - p.altitude_m),
+                )
+            )
+            return points
+        points.append(q)
+        p = q
+    return points
+
+
+def ascent(start: Point, rate_m_s: float, top_m: float, wind: Wind) -> list[Point]:
+    """Constant-rate climb to ``top_m``: it arrives at ``(top_m - start) / rate``
+    exactly (the altitude is linear in time, so the interpolation is exact)."""
+    duration_s = (top_m - start.altitude_m) / rate_m_s
+    points = _stage(start, lambda _h: rate_m_s, wind, lambda p: p.altitude_m - top_m, duration_s + STEP_S)
+    last = points[-1]
+    points[-1] = Point(start.t_s + duration_s, last.latitude_deg, last.longitude_deg, top_m)
+    return points
+
+
+def descent(start: Point, sea_level_rate_m_s: float, ground_m: float, wind: Wind, max_s: float) -> list[Point]:
+    """Parachute descent at Tawhiri's density-scaled rate until ``ground_m``."""
+    return _stage(start, lambda h: -descent_rate(sea_level_rate_m_s, h), wind, lambda p: ground_m - p.altitude_m, max_s)
+
+
+def float_(start: Point, until_s: float, wind: Wind) -> list[Point]:
+    """Constant altitude, drifting with the wind, until ``until_s`` after launch."""
+    return _stage(start, lambda _h: 0.0, wind, lambda p: p.t_s - until_s, max(0.0, until_s - start.t_s) + STEP_S)
+
+
+def sounding_wind(height_m: np.ndarray, u_m_s: np.ndarray, v_m_s: np.ndarray) -> Wind:
+    """Wind at an altitude: linear in height between a sounding's levels,
+    the nearest level's below the first and above the last."""
+    h, u, v = (np.asarray(a, dtype=float) for a in (height_m, u_m_s, v_m_s))
+    keep = np.isfinite(h) & np.isfinite(u) & np.isfinite(v)
+    h, u, v = h[keep], u[keep], v[keep]
+    order = np.argsort(h)
+    h, u, v = h[order], u[order], v[order]
+    if len(h) == 0:
+        return lambda _alt: (0.0, 0.0)
+
+    def wind(alt: float) -> tuple[float, float]:
+        return float(np.interp(alt, h, u)), float(np.interp(alt, h, v))
+
+    return wind

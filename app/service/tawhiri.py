@@ -1,0 +1,441 @@
+"""The CUSF Tawhiri v1 API over stored soundings: Tawhiri's parameters,
+semantics and answer, so tools written for it (SondeHub's tracker, launch
+scripts) work against stratoplan.
+
+``standard_profile`` and ``float_profile`` fly :mod:`app.physics.kinematic`
+(Tawhiri's own model) through a stored sounding's winds; ``profile=stratoplan``
+flies a plan (``plan_id`` or ``scenario``) with the physics model and answers
+in the same shape, one stage per body and flight phase. Longitudes are
+[0, 360) in and out, as Tawhiri's; times RFC 3339 in UTC.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from typing import Any
+from xml.sax.saxutils import escape
+
+import numpy as np
+from pyproj import Geod
+from sqlalchemy import false, select
+from sqlalchemy.orm import Session
+
+from app.errors import InputError, NotFound, PlanError, StratoplanError
+from app.physics import kinematic as K
+from app.scenarios import bundled_plan_json
+from app.schemas.plan import LaunchOverrides, LaunchPlan
+from app.service import plans as P
+from app.service import predictions as svc
+from app.soundings import Sounding
+from app.store.models import PlanRow, SoundingRow
+
+PROFILES = ("standard_profile", "float_profile", "stratoplan")
+FORMATS = ("json", "csv", "kml")
+#: Longest float a request may ask for [s]: a 10-day flight is already far past any sounding's validity.
+MAX_FLOAT_S = 10 * 86_400.0
+#: Farthest a sounding may be from the launch before the answer warns [km] (the criteria's default).
+FAR_KM = 300.0
+_GEOD = Geod(ellps="WGS84")
+
+
+class TawhiriError(InputError):
+    """A request Tawhiri would refuse; ``kind`` is its error type, ``status`` its HTTP status."""
+
+    def __init__(self, kind: str, description: str, status: int):
+        self.kind, self.status = kind, status
+        super().__init__(description)
+
+
+def request_error(description: str) -> TawhiriError:
+    return TawhiriError("RequestException", description, 400)
+
+
+# --------------------------------------------------------------------------
+# The request
+# --------------------------------------------------------------------------
+
+
+def _number(params: Mapping[str, str], name: str, check=None, required: bool = True) -> float | None:
+    if name not in params:
+        if required:
+            raise request_error(f"Parameter '{name}' not provided in request.")
+        return None
+    try:
+        value = float(params[name])
+    except ValueError:
+        raise request_error(f"Unable to parse parameter '{name}': {params[name]}.") from None
+    if not math.isfinite(value) or (check is not None and not check(value)):
+        raise request_error(f"Invalid value for parameter '{name}': {params[name]}.")
+    return value
+
+
+def _datetime(params: Mapping[str, str], name: str, required: bool = True) -> datetime | None:
+    if name not in params:
+        if required:
+            raise request_error(f"Parameter '{name}' not provided in request.")
+        return None
+    text = params[name].strip()
+    try:
+        value = datetime.fromisoformat(text.replace("z", "Z"))
+    except ValueError:
+        raise request_error(f"Unable to parse parameter '{name}': {text}.") from None
+    if value.tzinfo is None:
+        raise request_error(f"Unable to parse parameter '{name}': {text} (RFC 3339 needs an offset, e.g. Z).")
+    return value.astimezone(UTC)
+
+
+def rfc3339(t: datetime) -> str:
+    """UTC, with a Z, and fractions of a second only when there are some (as Tawhiri writes them)."""
+    t = t.astimezone(UTC)
+    text = t.isoformat(timespec="microseconds" if t.microsecond else "seconds")
+    return text.replace("+00:00", "Z")
+
+
+@dataclass
+class Request:
+    """A parsed Tawhiri request; ``echo`` is its ``request`` fragment so far."""
+
+    profile: str
+    launch_latitude: float
+    launch_longitude: float  # [0, 360)
+    launch_time: datetime
+    launch_altitude: float | None
+    dataset: str
+    fmt: str
+    params: dict[str, Any]
+
+
+def parse(params: Mapping[str, str]) -> Request:
+    """Tawhiri's parameters, checked as Tawhiri checks them (RequestException naming the parameter)."""
+    version = params.get("version", "1")
+    if version.strip() != "1":
+        raise TawhiriError("APIVersionException", "Unknown or unsupported API version.", 400)
+    profile = params.get("profile", "standard_profile")
+    if profile not in PROFILES:
+        raise request_error(f"Unknown profile '{profile}'.")
+    fmt = params.get("format", "json")
+    if fmt not in FORMATS:
+        raise request_error(f"Invalid value for parameter 'format': {fmt} (json, csv or kml).")
+    lat = _number(params, "launch_latitude", lambda x: -90.0 <= x <= 90.0)
+    lon = _number(params, "launch_longitude", lambda x: 0.0 <= x < 360.0)
+    launch = _datetime(params, "launch_datetime")
+    alt = _number(params, "launch_altitude", lambda x: -500.0 <= x <= 10_000.0, required=False)
+    assert lat is not None and lon is not None and launch is not None  # required above
+    out: dict[str, Any] = {}
+    floor = alt if alt is not None else -500.0
+    if profile == "standard_profile":
+        out["ascent_rate"] = _number(params, "ascent_rate", lambda x: 0.0 < x <= 100.0)
+        out["burst_altitude"] = _number(params, "burst_altitude", lambda x: floor < x <= 60_000.0)
+        out["descent_rate"] = _number(params, "descent_rate", lambda x: 0.0 < x <= 200.0)
+    elif profile == "float_profile":
+        out["ascent_rate"] = _number(params, "ascent_rate", lambda x: 0.0 < x <= 100.0)
+        out["float_altitude"] = _number(params, "float_altitude", lambda x: floor < x <= 60_000.0)
+        stop = _datetime(params, "stop_datetime")
+        assert stop is not None
+        if not launch < stop <= launch + timedelta(seconds=MAX_FLOAT_S):
+            raise request_error(
+                f"Invalid value for parameter 'stop_datetime': {params['stop_datetime']} "
+                f"(after the launch, at most {MAX_FLOAT_S / 86_400:g} days)."
+            )
+        out["stop_datetime"] = stop
+    else:
+        given = [k for k in ("plan_id", "scenario") if k in params]
+        if len(given) != 1:
+            raise request_error("profile 'stratoplan' needs exactly one of plan_id, scenario.")
+        if "plan_id" in params:
+            plan_id = _number(params, "plan_id", lambda x: x >= 1 and x == int(x) and x < 2**63)
+            out["plan_id"] = int(plan_id or 0)
+        else:
+            out["scenario"] = params["scenario"]
+        out["thermal"] = params.get("thermal")
+        if out["thermal"] not in (None, "true", "false"):
+            raise request_error(f"Invalid value for parameter 'thermal': {out['thermal']} (true or false).")
+    return Request(profile, lat, lon, launch, alt, params.get("dataset", "latest"), fmt, out)
+
+
+# --------------------------------------------------------------------------
+# The dataset: a stored sounding
+# --------------------------------------------------------------------------
+
+
+def dataset_row(session: Session, dataset: str, scope: str | None) -> SoundingRow:
+    """The sounding a ``dataset`` names: ``latest`` (the newest observed, of
+    those ``scope`` sees), a sounding id, or an RFC 3339 time (the sounding
+    observed then, within 30 min); InvalidDatasetException (404) otherwise."""
+    q = select(SoundingRow)
+    if scope is not None:
+        q = q.where(SoundingRow.owner == scope)
+    text = dataset.strip()
+    if text.isdigit():
+        q = q.where(SoundingRow.id == int(text)) if int(text) < 2**63 else q.where(false())
+    elif text != "latest":
+        try:
+            when = _datetime({"dataset": text}, "dataset")
+        except TawhiriError:
+            raise TawhiriError(
+                "InvalidDatasetException", f"dataset {text!r}: 'latest', a sounding id or an RFC 3339 time", 404
+            ) from None
+        assert when is not None
+        q = q.where(
+            SoundingRow.observed_at >= when - timedelta(minutes=30),
+            SoundingRow.observed_at <= when + timedelta(minutes=30),
+        )
+    row = session.execute(
+        q.order_by(SoundingRow.observed_at.desc().nulls_last(), SoundingRow.id.desc()).limit(1)
+    ).scalar_one_or_none()
+    if row is None:
+        raise TawhiriError("InvalidDatasetException", "No matching dataset found.", 404)
+    return row
+
+
+def _dataset_fields(sounding: Sounding, row: SoundingRow) -> dict[str, Any]:
+    """The ``request`` fragment's dataset: its observation time as Tawhiri
+    writes a dataset, and (extensions) the sounding's id and station."""
+    return {
+        "dataset": rfc3339(sounding.observed_at) if sounding.observed_at else None,
+        "dataset_id": row.id,
+        "dataset_station": sounding.station,
+    }
+
+
+def _warnings(req: Request, sounding: Sounding, top_m: float) -> dict[str, dict[str, Any]]:
+    """Tawhiri's ``warnings`` fragment: {name: {count, description}}."""
+    out: dict[str, dict[str, Any]] = {}
+    if sounding.latitude_deg is not None and sounding.longitude_deg is not None:
+        lon = req.launch_longitude - 360.0 if req.launch_longitude >= 180.0 else req.launch_longitude
+        _, _, dist_m = _GEOD.inv(sounding.longitude_deg, sounding.latitude_deg, lon, req.launch_latitude)
+        if dist_m / 1000.0 > FAR_KM:
+            out["dataset_far_from_launch"] = {
+                "count": 1,
+                "description": f"the sounding ({sounding.station or 'unnamed'}) was measured {dist_m / 1000:.0f} km "
+                f"from the launch; its winds may not be the launch site's",
+            }
+    else:
+        out["dataset_position_unknown"] = {"count": 1, "description": "the sounding has no station position"}
+    if sounding.observed_at is not None:
+        age_h = abs((req.launch_time - sounding.observed_at).total_seconds()) / 3600.0
+        if age_h > 12.0:
+            out["dataset_age"] = {
+                "count": 1,
+                "description": f"the launch is {age_h:.0f} h from the sounding's observation time",
+            }
+    top = req.params.get("burst_altitude") or req.params.get("float_altitude")
+    if top is not None and top > top_m:
+        out["altitude_too_high"] = {
+            "count": 1,
+            "description": f"the flight climbs above the sounding's top ({top_m:.0f} m); the top level's wind is "
+            "used above it",
+        }
+    return out
+
+
+# --------------------------------------------------------------------------
+# The prediction
+# --------------------------------------------------------------------------
+
+
+def predict(session: Session, params: Mapping[str, str], scope: str | None) -> tuple[dict[str, Any], str]:
+    """The Tawhiri answer (``request``, ``prediction``, ``metadata``,
+    ``warnings``) and the asked format; TawhiriError for a request Tawhiri refuses."""
+    started = datetime.now(UTC)
+    req = parse(params)
+    row = dataset_row(session, req.dataset, scope)
+    sounding = svc.load_sounding(row)
+    if req.profile == "stratoplan":
+        prediction, echo, warnings = _physics(session, req, sounding, scope)
+    else:
+        prediction, echo, warnings = _kinematic(req, sounding)
+    request = {
+        "profile": req.profile,
+        "launch_latitude": req.launch_latitude,
+        "launch_longitude": req.launch_longitude,
+        "launch_datetime": rfc3339(req.launch_time),
+        **echo,
+        **_dataset_fields(sounding, row),
+        "format": req.fmt,
+        "version": 1,
+    }
+    answer = {
+        "request": request,
+        "prediction": prediction,
+        "metadata": {"start_datetime": rfc3339(started), "complete_datetime": rfc3339(datetime.now(UTC))},
+        "warnings": warnings,
+    }
+    return answer, req.fmt
+
+
+def _kinematic(req: Request, sounding: Sounding) -> tuple[list[dict], dict[str, Any], dict]:
+    heights = np.asarray(sounding.height_m, dtype=float)
+    wind = K.sounding_wind(heights, sounding.wind_u_m_s, sounding.wind_v_m_s)
+    ground = req.launch_altitude if req.launch_altitude is not None else float(np.nanmin(heights))
+    start = K.Point(0.0, req.launch_latitude, req.launch_longitude, ground)
+    p = req.params
+    if p.get("burst_altitude") is not None or p.get("float_altitude") is not None:
+        top = p.get("burst_altitude") or p["float_altitude"]
+        if top <= ground:
+            name = "burst_altitude" if "burst_altitude" in p else "float_altitude"
+            raise request_error(f"Invalid value for parameter '{name}': {top} (not above the launch, {ground:.0f} m).")
+    if req.profile == "standard_profile":
+        up = K.ascent(start, p["ascent_rate"], p["burst_altitude"], wind)
+        down = K.descent(up[-1], p["descent_rate"], ground, wind, max_s=MAX_FLOAT_S)
+        stages = [("ascent", up), ("descent", down)]
+    else:
+        up = K.ascent(start, p["ascent_rate"], p["float_altitude"], wind)
+        until_s = (p["stop_datetime"] - req.launch_time).total_seconds()
+        stages = [("ascent", up), ("float", K.float_(up[-1], until_s, wind) if until_s > up[-1].t_s else [up[-1]])]
+    echo = {
+        "launch_altitude": ground,
+        **{k: (rfc3339(v) if isinstance(v, datetime) else v) for k, v in p.items()},
+    }
+    warnings = _warnings(req, sounding, float(np.nanmax(heights)))
+    if req.launch_altitude is None:
+        warnings["launch_altitude_from_dataset"] = {
+            "count": 1,
+            "description": f"no launch_altitude: the sounding's lowest level ({ground:.0f} m) is taken as the ground "
+            "(no elevation model); the descent ends there",
+        }
+    return [_stage(name, pts, req.launch_time) for name, pts in stages], echo, warnings
+
+
+def _stage(name: str, points: list[K.Point], launch: datetime, body: str | None = None) -> dict[str, Any]:
+    stage: dict[str, Any] = {"stage": name}
+    if body is not None:
+        stage["body"] = body
+    stage["trajectory"] = [
+        {
+            "latitude": p.latitude_deg,
+            "longitude": p.longitude_deg % 360.0,
+            "altitude": p.altitude_m,
+            "datetime": rfc3339(launch + timedelta(seconds=p.t_s)),
+        }
+        for p in points
+    ]
+    return stage
+
+
+def _physics(
+    session: Session, req: Request, sounding: Sounding, scope: str | None
+) -> tuple[list[dict], dict[str, Any], dict]:
+    """``profile=stratoplan``: the plan flown by the physics model from the
+    request's launch time and site through the dataset, one stage per body
+    and phase (ascent, float, descent), the verdict among the warnings."""
+    p = req.params
+    try:
+        if "plan_id" in p:
+            body = LaunchPlan.model_validate(svc.get(session, PlanRow, p["plan_id"], scope).body).model_dump_json()
+        else:
+            body = bundled_plan_json(p["scenario"])
+    except NotFound as exc:
+        raise TawhiriError("InvalidPlanException", str(exc), 404) from None
+    except StratoplanError as exc:
+        raise request_error(str(exc)) from None
+    lon = req.launch_longitude - 360.0 if req.launch_longitude >= 180.0 else req.launch_longitude
+    ground = req.launch_altitude
+    if ground is None:
+        ground = float(np.nanmin(np.asarray(sounding.height_m, dtype=float)))
+    site: dict[str, Any] = {"latitude_deg": req.launch_latitude, "longitude_deg": lon, "elevation_m": ground}
+    try:
+        overrides = LaunchOverrides.model_validate({"launch_time_utc": req.launch_time, "launch_site": site})
+        plan = P.with_launch(LaunchPlan.model_validate_json(body), overrides)
+        env, env_warnings = P.environment_from_sounding(plan, sounding)
+        thermal = None if p.get("thermal") is None else p["thermal"] == "true"
+        pred = P.run_plan(plan, thermal=thermal, environment=env, warnings=tuple(env_warnings))
+    except PlanError as exc:
+        raise request_error(str(exc)) from None
+    except StratoplanError as exc:
+        raise TawhiriError("PredictionException", str(exc), 422) from None
+    stages = []
+    tables = pred.trajectories()
+    for body_name, cols in tables.items():
+        events = [e for e in pred.events if e.body == body_name]
+        stages.extend(_body_stages(body_name, cols, events, req.launch_time))
+    warnings = {f"stratoplan_{i}": {"count": 1, "description": w} for i, w in enumerate(pred.warnings, start=1)}
+    warnings["verdict"] = {"count": 1, "description": pred.verdict["verdict"], "failed": pred.verdict["failed"]}
+    echo = {
+        "launch_altitude": plan.launch_site.elevation_m,
+        **{k: v for k, v in p.items() if v is not None},
+        "plan_name": plan.name,
+    }
+    return stages, echo, warnings
+
+
+def _body_stages(body: str, cols: dict[str, np.ndarray], events, launch: datetime) -> list[dict[str, Any]]:
+    """A body's trajectory cut at its events into ascent, float and descent stages."""
+    t = np.asarray(cols["time_s"], dtype=float)
+    keep = np.isfinite(t) & np.isfinite(cols["altitude_m"])
+    t, lat, lon, alt = t[keep], cols["latitude_deg"][keep], cols["longitude_deg"][keep], cols["altitude_m"][keep]
+    if len(t) == 0:
+        return []
+    cuts: list[tuple[float, str]] = [(float(t[0]), "ascent")]
+    for e in events:
+        if e.kind == "burst" or (e.kind == "parachute_open" and cuts[-1][1] != "descent"):
+            cuts.append((e.time_s, "descent"))
+        elif e.kind == "float_apex":
+            cuts.append((e.time_s, "float"))
+    cuts.sort()
+    out: list[dict[str, Any]] = []
+    for i, (t0, name) in enumerate(cuts):
+        t1 = cuts[i + 1][0] if i + 1 < len(cuts) else math.inf
+        if out and out[-1]["stage"] == name:
+            continue
+        inside = (t >= t0) & (t <= t1)
+        if inside.sum() < 1:
+            continue
+        pts = [
+            K.Point(float(a), float(b), float(c), float(d))
+            for a, b, c, d in zip(t[inside], lat[inside], lon[inside], alt[inside], strict=True)
+        ]
+        out.append(_stage(name, pts, launch, body))
+    return out
+
+
+# --------------------------------------------------------------------------
+# Other formats
+# --------------------------------------------------------------------------
+
+
+def csv_text(answer: dict[str, Any]) -> str:
+    """One row per point: stage (and body), RFC 3339 time, latitude, longitude [deg], altitude [m]."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["stage", "body", "datetime", "latitude", "longitude", "altitude"])
+    for stage in answer["prediction"]:
+        for p in stage["trajectory"]:
+            w.writerow(
+                [stage["stage"], stage.get("body", ""), p["datetime"], p["latitude"], p["longitude"], p["altitude"]]
+            )
+    return buf.getvalue()
+
+
+def kml_text(answer: dict[str, Any]) -> str:
+    """The stages as KML LineStrings (absolute altitudes), with the launch and each stage's end as Placemarks."""
+
+    def lon180(x: float) -> float:
+        return x - 360.0 if x >= 180.0 else x
+
+    marks, lines = [], []
+    for stage in answer["prediction"]:
+        pts = stage["trajectory"]
+        name = stage["stage"] + (f" ({stage['body']})" if stage.get("body") else "")
+        coords = " ".join(f"{lon180(p['longitude']):.6f},{p['latitude']:.6f},{p['altitude']:.1f}" for p in pts)
+        lines.append(
+            f"<Placemark><name>{escape(name)}</name><LineString><altitudeMode>absolute</altitudeMode>"
+            f"<coordinates>{coords}</coordinates></LineString></Placemark>"
+        )
+        end = pts[-1]
+        marks.append(
+            f"<Placemark><name>{escape(name)} end</name><TimeStamp><when>{end['datetime']}</when></TimeStamp>"
+            f"<Point><altitudeMode>absolute</altitudeMode><coordinates>{lon180(end['longitude']):.6f},"
+            f"{end['latitude']:.6f},{end['altitude']:.1f}</coordinates></Point></Placemark>"
+        )
+    r = answer["request"]
+    title = f"Prediction {r['profile']} launched {r['launch_datetime']}"
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
+        f"<name>{escape(title)}</name>{''.join(lines)}{''.join(marks)}</Document></kml>\n"
+    )

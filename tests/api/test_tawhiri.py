@@ -1,0 +1,169 @@
+"""GET /api/v1/: the CUSF Tawhiri v1 API (issue 17): Tawhiri's parameters,
+answer shape (compared field by field with the documentation's recorded
+answer), errors and terminators, over stored soundings."""
+
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.main import create_app
+from app.api.routes.soundings import EXAMPLE_SOUNDING
+from app.settings import Settings
+from app.store.migrate import upgrade
+
+RECORDED = json.loads((Path(__file__).resolve().parents[1] / "data" / "tawhiri_standard_response.json").read_text())
+# The example sounding: station EXAMPLE at 52.2 N 0.1 E, 357 m, 2025-06-01 12Z, 18 levels to 26 km.
+STANDARD = {
+    "launch_latitude": 52.2,
+    "launch_longitude": 0.1,
+    "launch_datetime": "2025-06-01T11:00:00Z",
+    "launch_altitude": 357,
+    "ascent_rate": 5,
+    "burst_altitude": 25000,
+    "descent_rate": 6,
+}
+
+
+@pytest.fixture()
+def client(tmp_path):
+    url = f"sqlite:///{tmp_path}/tw.db"
+    upgrade(url)
+    c = TestClient(create_app(Settings(database_url=url)))
+    r = c.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={"content-type": "text/csv"})
+    assert r.status_code == 201
+    return c
+
+
+def _types(x):
+    """The shape of a JSON value: its keys' types, recursively (lists by their first item)."""
+    if isinstance(x, dict):
+        return {k: _types(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_types(x[0])] if x else []
+    return "number" if isinstance(x, int | float) and not isinstance(x, bool) else type(x).__name__
+
+
+def test_a_standard_answer_has_tawhiris_shape_field_by_field(client):
+    r = client.get("/api/v1/", params=STANDARD)
+    assert r.status_code == 200 and r.headers["content-type"] == "application/json"
+    ours, theirs = r.json(), {k: v for k, v in RECORDED.items() if not k.startswith("_")}
+    assert set(theirs) <= set(ours) and ours["warnings"] == {}
+    assert set(theirs["metadata"]) == set(ours["metadata"])
+    for key, value in theirs["request"].items():  # every field of Tawhiri's echo, with its type
+        assert _types(ours["request"][key]) == _types(value), key
+    assert [s["stage"] for s in ours["prediction"]] == [s["stage"] for s in theirs["prediction"]]
+    for stage, recorded in zip(ours["prediction"], theirs["prediction"], strict=True):
+        assert set(stage) == set(recorded)
+        assert all(_types(p) == _types(recorded["trajectory"][0]) for p in stage["trajectory"])
+    req = ours["request"]
+    assert req["dataset"] == "2025-06-01T12:00:00Z" and req["dataset_id"] == 1 and req["version"] == 1
+    assert req["launch_altitude"] == 357 and req["profile"] == "standard_profile"
+
+
+def test_the_ascent_takes_height_over_rate_and_the_descent_ends_on_the_ground(client):
+    ascent, descent = client.get("/api/v1/", params=STANDARD).json()["prediction"]
+    top, first = ascent["trajectory"][-1], ascent["trajectory"][0]
+    assert first == {**first, "altitude": 357.0, "datetime": "2025-06-01T11:00:00Z", "latitude": 52.2}
+    assert top["altitude"] == 25_000.0
+    assert top["datetime"] == "2025-06-01T12:22:08.600000Z"  # (25000 - 357) / 5 = 4928.6 s after 11:00:00
+    assert descent["trajectory"][0] == top
+    assert descent["trajectory"][-1]["altitude"] == pytest.approx(357.0, abs=1e-6)
+    # The wind blows toward the east-north-east below 11 km: the balloon lands east of the launch.
+    assert descent["trajectory"][-1]["longitude"] > 0.1
+
+
+def test_a_float_profile_floats_until_the_stop_time(client):
+    params = {**STANDARD, "profile": "float_profile", "float_altitude": 20000, "stop_datetime": "2025-06-01T16:00:00Z"}
+    for k in ("burst_altitude", "descent_rate"):
+        params.pop(k)
+    answer = client.get("/api/v1/", params=params).json()
+    ascent, floating = answer["prediction"]
+    assert (ascent["stage"], floating["stage"]) == ("ascent", "float")
+    assert {p["altitude"] for p in floating["trajectory"]} == {20_000.0}
+    assert floating["trajectory"][-1]["datetime"] == "2025-06-01T16:00:00Z"
+    assert answer["request"]["stop_datetime"] == "2025-06-01T16:00:00Z"
+
+
+@pytest.mark.parametrize(
+    "change, status, kind, says",
+    [
+        ({"launch_datetime": None}, 400, "RequestException", "Parameter 'launch_datetime' not provided in request."),
+        ({"launch_longitude": -5}, 400, "RequestException", "Invalid value for parameter 'launch_longitude': -5."),
+        ({"launch_latitude": "north"}, 400, "RequestException", "Unable to parse parameter 'launch_latitude': north."),
+        ({"ascent_rate": 0}, 400, "RequestException", "Invalid value for parameter 'ascent_rate': 0."),
+        ({"burst_altitude": 100}, 400, "RequestException", "Invalid value for parameter 'burst_altitude': 100"),
+        ({"launch_datetime": "2025-06-01T11:00:00"}, 400, "RequestException", "RFC 3339 needs an offset"),
+        ({"profile": "fancy_profile"}, 400, "RequestException", "Unknown profile 'fancy_profile'."),
+        ({"version": 2}, 400, "APIVersionException", "Unknown or unsupported API version."),
+        ({"dataset": 99}, 404, "InvalidDatasetException", "No matching dataset found."),
+        ({"dataset": "2020-01-01T00:00:00Z"}, 404, "InvalidDatasetException", "No matching dataset found."),
+        ({"format": "xml"}, 400, "RequestException", "parameter 'format'"),
+    ],
+)
+def test_bad_requests_get_tawhiris_error_shape(client, change, status, kind, says):
+    params = {k: v for k, v in {**STANDARD, **change}.items() if v is not None}
+    r = client.get("/api/v1/", params=params)
+    assert r.status_code == status
+    body = r.json()
+    assert set(body) == {"error", "metadata"} and body["error"]["type"] == kind
+    assert says in body["error"]["description"]
+    assert set(body["metadata"]) == {"start_datetime", "complete_datetime"}
+
+
+def test_the_dataset_is_the_newest_sounding_or_the_one_named_and_far_ones_warn(client):
+    later = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,52.2,0.1", "OTHER,2025-06-02T00:00:00Z,40.0,-100.0")
+    assert client.post("/v1/soundings", content=later, headers={"content-type": "text/csv"}).status_code == 201
+    latest = client.get("/api/v1/", params=STANDARD).json()
+    assert latest["request"]["dataset_id"] == 2 and latest["request"]["dataset_station"] == "OTHER"
+    assert (
+        "dataset_far_from_launch" in latest["warnings"] and latest["warnings"]["dataset_far_from_launch"]["count"] == 1
+    )
+    by_id = client.get("/api/v1/", params={**STANDARD, "dataset": 1}).json()
+    by_time = client.get("/api/v1/", params={**STANDARD, "dataset": "2025-06-01T12:00:00Z"}).json()
+    assert by_id["request"]["dataset_id"] == by_time["request"]["dataset_id"] == 1 and by_id["warnings"] == {}
+    high = client.get("/api/v1/", params={**STANDARD, "dataset": 1, "burst_altitude": 33000}).json()
+    assert "altitude_too_high" in high["warnings"]  # above the sounding's 26 km top
+
+
+def test_csv_and_kml_formats(client):
+    csv = client.get("/api/v1/", params={**STANDARD, "format": "csv"})
+    assert csv.status_code == 200 and csv.headers["content-type"].startswith("text/csv")
+    lines = csv.text.splitlines()
+    assert lines[0] == "stage,body,datetime,latitude,longitude,altitude" and lines[1].startswith(
+        "ascent,,2025-06-01T11:00:00Z"
+    )
+    kml = client.get("/api/v1/", params={**STANDARD, "format": "kml"})
+    root = ET.fromstring(kml.text)
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    assert len(root.findall(".//k:LineString", ns)) == 2 and root.findall(".//k:TimeStamp/k:when", ns)
+
+
+def test_the_stratoplan_profile_flies_a_plan_with_a_stage_per_body_and_phase(client):
+    params = {k: STANDARD[k] for k in ("launch_latitude", "launch_longitude", "launch_datetime", "launch_altitude")}
+    r = client.get(
+        "/api/v1/", params={**params, "profile": "stratoplan", "scenario": "paper-exp1-dual", "thermal": "false"}
+    )
+    assert r.status_code == 200, r.text
+    answer = r.json()
+    stages = [(s["stage"], s["body"]) for s in answer["prediction"]]
+    assert stages == [("ascent", "payload"), ("float", "payload"), ("ascent", "tow"), ("descent", "tow")]
+    assert answer["warnings"]["verdict"]["description"] in ("GO", "NO-GO")
+    assert answer["request"]["plan_name"] == "paper-exp1-dual"
+    missing = client.get("/api/v1/", params={**params, "profile": "stratoplan", "scenario": "nope"})
+    assert missing.status_code == 400 and missing.json()["error"]["type"] == "RequestException"
+    both = client.get("/api/v1/", params={**params, "profile": "stratoplan"})
+    assert both.status_code == 400 and "exactly one of plan_id, scenario" in both.json()["error"]["description"]
+
+
+def test_another_keys_soundings_are_not_a_dataset(tmp_path):
+    url = f"sqlite:///{tmp_path}/keys.db"
+    upgrade(url)
+    c = TestClient(create_app(Settings(database_url=url, api_keys="a:ka,b:kb")))
+    c.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={"content-type": "text/csv", "X-API-Key": "ka"})
+    assert c.get("/api/v1/", params=STANDARD, headers={"X-API-Key": "ka"}).status_code == 200
+    r = c.get("/api/v1/", params=STANDARD, headers={"X-API-Key": "kb"})
+    assert r.status_code == 404 and r.json()["error"]["type"] == "InvalidDatasetException"
+    assert c.get("/api/v1/", params=STANDARD).status_code == 401

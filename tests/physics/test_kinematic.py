@@ -1,0 +1,71 @@
+"""Tawhiri's kinematic model (app.physics.kinematic) against its own laws:
+the ascent time is the height over the rate exactly, the descent follows
+v = 1.1045 v_SL / sqrt(rho(h)) with rho of the NASA Glenn atmosphere model,
+the wind moves the balloon by u t / R, and each stage ends on its terminator.
+
+Sources: Tawhiri models.py (make_constant_ascent, make_drag_descent,
+make_wind_velocity, burst / ground / time terminators); NASA Glenn Research
+Center, "Earth Atmosphere Model" (metric); US Standard Atmosphere 1976."""
+
+import math
+
+import pytest
+from scipy.integrate import quad
+
+from app.physics import kinematic as K
+from app.physics.atmosphere import standard_atmosphere
+from app.physics.constants import EARTH_RADIUS
+
+
+def calm(_alt):
+    return 0.0, 0.0
+
+
+@pytest.mark.parametrize(
+    "h, tolerance", [(0, 0.002), (5_000, 0.002), (11_000, 0.002), (20_000, 0.002), (30_000, 0.06), (40_000, 0.06)]
+)
+def test_the_glenn_density_follows_the_standard_atmosphere(h, tolerance):
+    # The Glenn model is a three-layer fit of US-1976: within 0.2 % to 20 km,
+    # ~5 % in its upper-stratosphere layer (measured here: -5.1 % at 30 km).
+    assert K.nasa_grc_density(h) == pytest.approx(standard_atmosphere(h).density, rel=tolerance)
+
+
+def test_the_descent_rate_is_the_sea_level_rate_scaled_by_density():
+    # At sea level the Glenn density is 1.2266 kg/m3: v = 1.1045 / sqrt(1.2266) v_SL = 0.99727 v_SL.
+    assert K.descent_rate(5.0, 0.0) == pytest.approx(5.0 * 1.1045 / math.sqrt(K.nasa_grc_density(0.0)), rel=1e-12)
+    assert K.descent_rate(5.0, 0.0) == pytest.approx(4.9864, abs=1e-3)
+    rho = K.nasa_grc_density(30_000.0)
+    assert K.descent_rate(5.0, 30_000.0) == pytest.approx(1.1045 * 5.0 / math.sqrt(rho), rel=1e-12)
+
+
+def test_the_ascent_reaches_the_burst_altitude_at_height_over_rate_exactly():
+    start = K.Point(0.0, 50.0, 0.01, 88.0)
+    points = K.ascent(start, 5.0, 30_000.0, calm)
+    assert points[-1].altitude_m == 30_000.0
+    assert points[-1].t_s == pytest.approx((30_000.0 - 88.0) / 5.0, abs=1e-9)
+    assert all(b.t_s - a.t_s <= K.STEP_S + 1e-9 for a, b in zip(points, points[1:], strict=False))
+
+
+def test_the_descent_time_is_the_integral_of_dh_over_v():
+    start = K.Point(0.0, 50.0, 0.0, 30_000.0)
+    points = K.descent(start, 5.0, 0.0, calm, max_s=86_400)
+    expected_s, _ = quad(lambda h: 1.0 / K.descent_rate(5.0, h), 0.0, 30_000.0, points=[11_000.0, 25_000.0], limit=200)
+    assert points[-1].altitude_m == pytest.approx(0.0, abs=1e-6)  # the ground terminator, interpolated
+    # RK4 at 60 s on a rate with kinks at the layer bounds: within 0.05 % of the quadrature.
+    assert points[-1].t_s == pytest.approx(expected_s, rel=5e-4)
+
+
+def test_a_steady_wind_moves_the_balloon_by_u_t_over_r():
+    wind = lambda _alt: (10.0, 0.0)  # noqa: E731 - 10 m/s from the west
+    start = K.Point(0.0, 50.0, 10.0, 20_000.0)
+    points = K.float_(start, 3_600.0, wind)
+    end = points[-1]
+    assert end.t_s == pytest.approx(3_600.0, abs=1e-9) and end.altitude_m == 20_000.0  # the time terminator
+    dlon = math.degrees(10.0 * 3_600.0 / ((EARTH_RADIUS + 20_000.0) * math.cos(math.radians(50.0))))
+    assert end.longitude_deg - 10.0 == pytest.approx(dlon, rel=1e-9) and end.latitude_deg == pytest.approx(50.0)
+
+
+def test_the_sounding_wind_is_linear_between_levels_and_held_beyond():
+    wind = K.sounding_wind([1000.0, 0.0, 2000.0], [2.0, 0.0, 4.0], [0.0, 1.0, 0.0])
+    assert wind(500.0) == pytest.approx((1.0, 0.5))
+    assert wind(-50.0) == (0.0, 1.0) and wind(9_000.0) == (4.0, 0.0)
