@@ -3,8 +3,9 @@
 Starts uvicorn and one worker on a temporary SQLite file, measures one
 end-to-end prediction with an idle worker, then submits 1000 simulations
 from 20 concurrent httpx clients (three times: sync clients on threads,
-async clients, sync clients again with a stored sounding in each request)
-and checks that every job is stored.
+async clients, sync clients again with a stored sounding in each request),
+then 10,000 from 50 clients (the reliability campaign's shape), counts the
+answers that were not a 202, and checks that every accepted job is stored.
 Prints JSON lines {"name": ..., "value": ...}.
 """
 
@@ -32,6 +33,7 @@ from app.api.main import _EXAMPLE_SOUNDING  # noqa: E402
 from app.store.migrate import upgrade  # noqa: E402
 
 N_JOBS, N_CLIENTS = 1000, 20
+CAMPAIGN_JOBS, CAMPAIGN_CLIENTS = 10_000, 50
 CLIENT_PROCESSES = int(os.environ.get("LOAD_CLIENT_PROCESSES", "2"))
 BODY = {"scenario": "weather-balloon-totex-1200", "thermal": False}
 TRACE = bool(os.environ.get("LOAD_TRACE"))  # print "start latency_ms" per request to stderr
@@ -51,18 +53,32 @@ def _trace(t0: float, ms: float) -> None:
         print(f"{t0:.4f} {ms:.1f}", file=sys.stderr)
 
 
-def _flood_threads(base: str, n_clients: int, n_jobs: int, body: dict, barrier=None) -> tuple[list[float], float]:
+def _error(r: httpx.Response | None, exc: Exception | None = None) -> str | None:
+    """What went wrong with one submission (None: a 202)."""
+    if exc is not None:
+        return f"{type(exc).__name__}: {exc}"
+    assert r is not None
+    return None if r.status_code == 202 else f"{r.status_code}: {r.text[:200]}"
+
+
+def _flood_threads(
+    base: str, n_clients: int, n_jobs: int, body: dict, barrier=None
+) -> tuple[list[float], float, list[str]]:
     """``n_clients`` concurrent clients (an ``httpx.Client`` on a thread each,
     its own connection) posting ``n_jobs`` in all, back to back; (latencies
-    [ms], the clients' CPU seconds from the start signal on)."""
-    latencies = []
+    [ms], the clients' CPU seconds from the start signal on, the errors)."""
+    latencies, errors = [], []
 
     def client(c: httpx.Client):
         for _ in range(n_jobs // n_clients):
             t0 = time.perf_counter()
-            r = c.post("/v1/simulations", json=body)
+            try:
+                error = _error(c.post("/v1/simulations", json=body))
+            except httpx.HTTPError as exc:
+                error = _error(None, exc)
             latencies.append((time.perf_counter() - t0) * 1000)  # list.append is atomic
-            assert r.status_code == 202, r.text
+            if error:
+                errors.append(error)
             _trace(t0, latencies[-1])
 
     # Open every client and its connection before the clock starts: creating
@@ -79,22 +95,28 @@ def _flood_threads(base: str, n_clients: int, n_jobs: int, body: dict, barrier=N
             t.start()
         for t in threads:
             t.join()
-        return latencies, time.process_time() - cpu0
+        return latencies, time.process_time() - cpu0, errors
     finally:
         for c in clients:
             c.close()
 
 
-async def _flood_async(base: str, n_clients: int, n_jobs: int, body: dict, barrier=None) -> tuple[list[float], float]:
+async def _flood_async(
+    base: str, n_clients: int, n_jobs: int, body: dict, barrier=None
+) -> tuple[list[float], float, list[str]]:
     """As ``_flood_threads`` with ``httpx.AsyncClient``s as tasks on one event loop."""
-    latencies = []
+    latencies, errors = [], []
 
     async def client(c: httpx.AsyncClient):
         for _ in range(n_jobs // n_clients):
             t0 = time.perf_counter()
-            r = await c.post("/v1/simulations", json=body)
+            try:
+                error = _error(await c.post("/v1/simulations", json=body))
+            except httpx.HTTPError as exc:
+                error = _error(None, exc)
             latencies.append((time.perf_counter() - t0) * 1000)
-            assert r.status_code == 202, r.text
+            if error:
+                errors.append(error)
             _trace(t0, latencies[-1])
 
     clients = [httpx.AsyncClient(base_url=base, timeout=60) for _ in range(n_clients)]
@@ -105,7 +127,7 @@ async def _flood_async(base: str, n_clients: int, n_jobs: int, body: dict, barri
     cpu0 = time.process_time()
     try:
         await asyncio.gather(*(client(c) for c in clients))
-        return latencies, time.process_time() - cpu0
+        return latencies, time.process_time() - cpu0, errors
     finally:
         for c in clients:
             await c.aclose()
@@ -118,14 +140,16 @@ def _client_process(base, n_clients, n_jobs, barrier, out, mode, body):
         out.put(_flood_threads(base, n_clients, n_jobs, body, barrier))
 
 
-def flood(base: str, mode: str = "threads", body: dict = BODY) -> tuple[list[float], float, float]:
+def flood(
+    base: str, mode: str = "threads", body: dict = BODY, n_jobs: int = N_JOBS, n_clients: int = N_CLIENTS
+) -> tuple[list[float], float, float, list[str]]:
     """N_CLIENTS clients in CLIENT_PROCESSES processes (one Python process
     cannot drive 20 clients without its own CPU queue landing in the measured
     latency). ``mode``: "threads" (httpx.Client) or "async"
     (httpx.AsyncClient, which spends more client CPU per request in asyncio's
     and anyio's machinery, CPU taken from the server where they share cores).
     Returns (latencies [ms], client CPU [s], wall time from the start signal
-    to the last answer [s])."""
+    to the last answer [s], the errors)."""
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
@@ -133,7 +157,7 @@ def flood(base: str, mode: str = "threads", body: dict = BODY) -> tuple[list[flo
     procs = [
         ctx.Process(
             target=_client_process,
-            args=(base, N_CLIENTS // CLIENT_PROCESSES, N_JOBS // CLIENT_PROCESSES, barrier, out, mode, body),
+            args=(base, n_clients // CLIENT_PROCESSES, n_jobs // CLIENT_PROCESSES, barrier, out, mode, body),
         )
         for _ in range(CLIENT_PROCESSES)
     ]
@@ -145,7 +169,8 @@ def flood(base: str, mode: str = "threads", body: dict = BODY) -> tuple[list[flo
     wall = time.perf_counter() - t0
     for p in procs:
         p.join()
-    return [x for lat, _ in results for x in lat], sum(cpu for _, cpu in results), wall
+    latencies = [x for lat, _, _ in results for x in lat]
+    return latencies, sum(cpu for _, cpu, _ in results), wall, [e for _, _, errs in results for e in errs]
 
 
 def main():
@@ -210,26 +235,33 @@ def main():
             sounding_id = c.post(
                 "/v1/soundings", content=_EXAMPLE_SOUNDING, headers={"content-type": "text/csv"}
             ).json()["id"]
+        # Last of all the reliability campaign's shape: 10,000 submissions from 50 clients.
         floods = (
-            ("threads", "", BODY),
-            ("async", "_async_clients", BODY),
-            ("threads", "_with_sounding", {**BODY, "sounding_id": sounding_id}),
+            ("threads", "", BODY, N_JOBS, N_CLIENTS),
+            ("async", "_async_clients", BODY, N_JOBS, N_CLIENTS),
+            ("threads", "_with_sounding", {**BODY, "sounding_id": sounding_id}, N_JOBS, N_CLIENTS),
+            ("threads", "_10000_at_50_clients", BODY, CAMPAIGN_JOBS, CAMPAIGN_CLIENTS),
         )
-        for mode, suffix, body in floods:
+        accepted = 0
+        for mode, suffix, body, n_jobs, n_clients in floods:
             api_cpu0 = _cpu_s(api.pid)
-            latencies, client_cpu, wall = flood(base, mode, body)
+            latencies, client_cpu, wall, errors = flood(base, mode, body, n_jobs, n_clients)
             latencies.sort()
+            accepted += len(latencies) - len(errors)
             for name, value in (
-                ("submit_cpu_ms_per_request_api", (_cpu_s(api.pid) - api_cpu0) / N_JOBS * 1000),
-                ("submit_cpu_ms_per_request_clients", client_cpu / N_JOBS * 1000),
+                ("submit_cpu_ms_per_request_api", (_cpu_s(api.pid) - api_cpu0) / n_jobs * 1000),
+                ("submit_cpu_ms_per_request_clients", client_cpu / n_jobs * 1000),
                 ("submit_p50_ms", statistics.median(latencies)),
                 ("submit_p99_ms", latencies[int(0.99 * len(latencies)) - 1]),
                 ("submit_throughput_per_s", len(latencies) / wall),
+                ("submit_errors", len(errors)),
             ):
                 print(json.dumps({"name": name + suffix, "value": round(value, 2 if "cpu" in name else 1)}))
+            for e in sorted(set(errors))[:5]:
+                print(f"  error{suffix}: {e}", file=sys.stderr)
         with httpx.Client(base_url=base, timeout=30) as c:
             queued = c.get("/health").json()["queued"]
-        print(json.dumps({"name": "jobs_lost", "value": len(floods) * N_JOBS - queued}))
+        print(json.dumps({"name": "jobs_lost", "value": accepted - queued}))
     finally:
         for p in (api, worker):
             if p.poll() is None:
