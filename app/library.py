@@ -170,9 +170,10 @@ def ensemble(
     thermal: bool | None = None,
     progress: Callable[[int, int], object] | None = None,
     spreads: dict[str, float] | None = None,
+    processes: int | None = None,
     **overrides: Any,
 ) -> EnsembleResult:
-    """A Monte Carlo ensemble of a plan, flown in this process.
+    """A Monte Carlo ensemble of a plan, flown on this machine.
 
     Parameters
     ----------
@@ -182,7 +183,10 @@ def ensemble(
         Spreads by :class:`~app.schemas.ensemble.EnsembleSpec` field name
         (e.g. ``{"wind_speed_sigma_fraction": 0.2}``); the rest keep their defaults.
     progress : callable, optional
-        ``progress(done, total)`` after each member.
+        ``progress(done, total)`` as members finish.
+    processes : int, optional
+        Processes to fly the members in (forked; default: every core this
+        process may use; 1: in this process). The result does not depend on it.
     """
     from app.service import ensemble as E
 
@@ -192,7 +196,7 @@ def ensemble(
     except ValidationError as exc:
         raise plan_error_from(exc, "ensemble") from exc
     env, _warnings = _environment(p, sounding)
-    s = E.run_ensemble(p, spec, env, thermal, progress=progress)
+    s = E.run_ensemble(p, spec, env, thermal, progress=progress, processes=processes)
     return EnsembleResult(
         p,
         s["members"],

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import functools
 import math
+import multiprocessing as mp
+import os
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -411,19 +413,61 @@ def summarise(members: list[dict], spec: EnsembleSpec, origin_lonlat: tuple[floa
     }
 
 
+#: Members per task handed to a process of the pool: small enough that
+#: progress moves and the cores finish together, large enough to amortise.
+POOL_TASK_MEMBERS = 8
+# What forked pool processes inherit (set just before the pool starts): the
+# context holds the solved system and the tables, which need no pickling then.
+_FORKED: tuple[EnsembleContext, EnsembleSpec] | None = None
+
+
+def _forked_members(bounds: tuple[int, int]) -> list[dict]:
+    assert _FORKED is not None, "a pool task ran outside a forked ensemble pool"
+    ctx, spec = _FORKED
+    return run_members(ctx, spec, *bounds)
+
+
+def default_processes() -> int:
+    """The cores this process may use (its CPU affinity)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def run_ensemble(
     plan: LaunchPlan,
     spec: EnsembleSpec,
     environment: Environment | None = None,
     thermal: bool | None = None,
     progress=None,
+    processes: int | None = None,
 ) -> dict:
-    """A whole ensemble in this process (the CLI's path; the service splits it
-    into chunks). ``progress(done, total)`` after each member."""
+    """A whole ensemble on this machine (the CLI's and the Python API's path;
+    the service splits it into chunks for its workers), its members spread
+    over ``processes`` forked processes (default: every core this process
+    may use; 1 runs them here). ``progress(done, total)`` as members finish.
+    The members, hence the summary, do not depend on how they were spread."""
+    global _FORKED
     ctx = context(plan, spec, environment, thermal)
-    members = []
-    for i in range(spec.members):
-        members.append(run_member(ctx, spec, i))
-        if progress is not None:
-            progress(i + 1, spec.members)
+    n = spec.members
+    procs = min(default_processes() if processes is None else max(1, processes), max(1, n // 2))
+    members: list[dict] = []
+    if procs > 1 and "fork" in mp.get_all_start_methods():
+        tasks = [(a, min(a + POOL_TASK_MEMBERS, n)) for a in range(0, n, POOL_TASK_MEMBERS)]
+        _FORKED = (ctx, spec)
+        try:
+            with mp.get_context("fork").Pool(procs) as pool:
+                for chunk in pool.imap_unordered(_forked_members, tasks):
+                    members.extend(chunk)
+                    if progress is not None:
+                        progress(len(members), n)
+        finally:
+            _FORKED = None
+        members.sort(key=lambda m: m["member"])
+    else:
+        for i in range(n):
+            members.append(run_member(ctx, spec, i))
+            if progress is not None:
+                progress(i + 1, n)
     return summarise(members, spec, (plan.launch_site.longitude_deg, plan.launch_site.latitude_deg))

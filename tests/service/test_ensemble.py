@@ -175,3 +175,20 @@ def test_a_member_the_integrator_cannot_fly_is_a_failed_member_not_a_failed_ense
     late = s["criteria_failure_share"]["simulation_failed"]
     assert 0 < late < 1 and s["p_go"] == pytest.approx(1 - late)
     assert s["metrics"]["burst_altitude_m"]["count"] == round(8 * (1 - late))
+
+
+def test_an_ensemble_spread_over_processes_is_the_same_ensemble():
+    # Member i is a pure function of (plan, spec, i): forked processes and one
+    # process must give the same members, hence the same summary (issue 18:
+    # ensembles on every core of one machine).
+    from app.scenarios import load_plan
+    from app.schemas.ensemble import EnsembleSpec
+    from app.service import ensemble as E
+
+    plan = load_plan("weather-balloon-totex-1200")
+    spec = EnsembleSpec(members=20, seed=7)
+    seen = []
+    one = E.run_ensemble(plan, spec, thermal=False, processes=1)
+    two = E.run_ensemble(plan, spec, thermal=False, processes=2, progress=lambda done, n: seen.append((done, n)))
+    assert two == one
+    assert seen[-1] == (20, 20) and [d for d, _ in seen] == sorted(d for d, _ in seen)
