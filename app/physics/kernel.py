@@ -823,6 +823,22 @@ def _event_values(
 
 
 @compiled
+def _grown(
+    t_hist: FloatArray, y_hist: FloatArray, a_hist: FloatArray, rows: int, need: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """History buffers of at least ``need`` rows (twice as many as before, or
+    more), holding the first ``rows`` rows of the old ones."""
+    size = max(need, 2 * t_hist.shape[0])
+    t_new = np.empty(size)
+    y_new = np.empty((size, y_hist.shape[1]))
+    a_new = np.empty((size, a_hist.shape[1], a_hist.shape[2]))
+    t_new[:rows] = t_hist[:rows]
+    y_new[:rows] = y_hist[:rows]
+    a_new[:rows] = a_hist[:rows]
+    return t_new, y_new, a_new
+
+
+@compiled
 def integrate(
     t0: float,
     y0: FloatArray,
@@ -833,6 +849,7 @@ def integrate(
     inv_dz: float,
     opts: FloatArray,
     atol: FloatArray,
+    t_out: FloatArray,
     t_hist: FloatArray,
     y_hist: FloatArray,
     a_hist: FloatArray,
@@ -840,15 +857,24 @@ def integrate(
     ev_time: FloatArray,
     ev_comp: IntArray,
     ev_row: IntArray,
-) -> tuple[int, int, int, int, float]:
+) -> tuple[int, int, int, int, float, FloatArray, FloatArray, FloatArray]:
     """Integrate one body from (t0, y0) until it lands, is released, or reaches
     the end time. Events are located to within 1e-3 s or 1e-3 in their value.
 
-    Returns (status, rows_written, events_written, steps_taken, final_time).
+    History: the rows at the sample times ``t_out`` (ascending; those up to t0
+    are skipped), each the linear interpolation between the states at the
+    ends of the step it falls in, and the states themselves around the steps
+    that need them: the first row, the steps that meet an event (the burst's
+    with the state just before it too), and the last step. The caller's
+    resampling on to ``t_out`` is then exact, and the same as from the state
+    after every step. The buffers grow (and are returned) when they fill.
+
+    Returns (status, rows_written, events_written, steps_taken, final_time,
+    t_hist, y_hist, a_hist).
     """
     n = y0.shape[0]
     nc = cfg.shape[0]
-    max_rows = t_hist.shape[0]
+    n_out = t_out.shape[0]
     max_events = ev_kind.shape[0]
     rtol = opts[O_RTOL]
     h_max = opts[O_MAX_STEP]
@@ -858,9 +884,11 @@ def integrate(
     y = y0.copy()
     y_new = np.empty(n)
     y_try = np.empty(n)
+    y_prev = np.empty(n)
     err = np.empty(n)
     aux = np.zeros((nc, NAUX))
     aux_new = np.zeros((nc, NAUX))
+    aux_prev = np.zeros((nc, NAUX))
     jac = np.zeros((3, 3))
     jac_new = np.zeros((3, 3))
     minv = np.zeros((3, 3))
@@ -869,21 +897,26 @@ def integrate(
     g1 = np.empty(4 + nc)
     t = t0
     rhs(t, y, cfg, flags, env, z0, inv_dz, opts, k1, aux, jac)
-    rows = 0
     events = 0
     steps = 0
+    if t_hist.shape[0] < 4:
+        t_hist, y_hist, a_hist = _grown(t_hist, y_hist, a_hist, 0, 4)
     t_hist[0] = t
     y_hist[0, :] = y
     a_hist[0, :, :] = aux
     rows = 1
+    stored = True  # the last row stored is the current state
+    si = 0  # the next sample time
+    while si < n_out and t_out[si] <= t0:
+        si += 1
     airborne = y[2] > opts[O_GROUND] + 1.0
     apex_armed = opts[O_APEX_ARMED] != 0.0
     t_end = opts[O_T_END]
     z_top = z0 + (env.shape[1] - 1) / inv_dz
     h = 1.0
     while True:
-        if rows >= max_rows - 2 or events >= max_events - 2:
-            return ST_BUFFER_FULL, rows, events, steps, t
+        if events >= max_events - 2:
+            return ST_BUFFER_FULL, rows, events, steps, t, t_hist, y_hist, a_hist
         if h > h_max:
             h = h_max
         last = False
@@ -907,20 +940,21 @@ def integrate(
                                 h = bp - t
                                 last = False
         if h < 1e-9:
-            return ST_END, rows, events, steps, t
+            return ST_END, rows, events, steps, t, t_hist, y_hist, a_hist
         _step(t, y, h, k1, jac, aux, cfg, flags, env, z0, inv_dz, opts, k, tmp, y_new, err, aux_new, jac_new, minv)
         e = _error_norm(err, y, y_new, atol, rtol)
         if not math.isfinite(e):
             h *= 0.25
             if h < 1e-6:
-                return ST_FAILED, rows, events, steps, t
+                return ST_FAILED, rows, events, steps, t, t_hist, y_hist, a_hist
             continue
         if e > 1.0:
             h *= max(0.2, 0.9 * e**order_exp)
             if h < 1e-6:
-                return ST_FAILED, rows, events, steps, t
+                return ST_FAILED, rows, events, steps, t, t_hist, y_hist, a_hist
             continue
         steps += 1
+        events_before = events
         # Accepted: look for events crossing inside (t, t + h].
         _event_values(t, y, aux, cfg, flags, opts, airborne, apex_armed, t_end, g0)
         _event_values(
@@ -1008,6 +1042,10 @@ def integrate(
             for j in range(n):
                 y_new[j] = y_try[j]
             h_done = h_ev
+        t_prev = t
+        for j in range(n):
+            y_prev[j] = y[j]
+        aux_prev[:, :] = aux
         t = t + h_done
         for j in range(n):
             y[j] = y_new[j]
@@ -1020,6 +1058,14 @@ def integrate(
         if first >= 4:
             # Keep the state just before the burst too, so output sampled
             # between steps does not smear the jump (the row after it has no gas).
+            if rows + 2 > t_hist.shape[0]:
+                t_hist, y_hist, a_hist = _grown(t_hist, y_hist, a_hist, rows, rows + 2)
+            if not stored:
+                t_hist[rows] = t_prev
+                y_hist[rows, :] = y_prev
+                a_hist[rows, :, :] = aux_prev
+                rows += 1
+                stored = True
             t_hist[rows] = t
             y_hist[rows, :] = y
             a_hist[rows, :, :] = aux_new
@@ -1049,7 +1095,6 @@ def integrate(
             apex_armed = False
         if first >= 0 and first != 3:
             ev_time[events] = t
-            ev_row[events] = rows
             events += 1
         # Parachutes open at a burst of their body, or (with an opening speed) once
         # after a burst the body falls faster than that (checked at step ends).
@@ -1065,7 +1110,6 @@ def integrate(
                         ev_kind[events] = EV_PARACHUTE
                         ev_comp[events] = i
                         ev_time[events] = t
-                        ev_row[events] = rows
                         events += 1
                         changed = True
         # A sunset ballast rule arms once its body has been in sunlight.
@@ -1088,16 +1132,54 @@ def integrate(
                 if has_gas(kind) and flags[i, F_BURST] == 0:
                     y[BASE + NSLOT * i + S_TGAS] = aux[i, A_TAIR]
                     y[BASE + NSLOT * i + S_TFILM] = aux[i, A_TAIR]
-        t_hist[rows] = t
-        y_hist[rows, :] = y
-        a_hist[rows, :, :] = aux
-        rows += 1
-        if status >= 0:
-            return status, rows, events, steps, t
-        if last and first < 0:
-            return ST_END, rows, events, steps, t
-        if first == 3:
-            return ST_END, rows, events, steps, t
+        done = status >= 0 or (last and first < 0) or first == 3
+        if done or events > events_before:
+            # Store this step's ends as they are: a burst's jump, an event's
+            # row, the last state (which the caller joins to the next body's).
+            for _ in range(n_out):
+                if si >= n_out or t_out[si] > t:
+                    break
+                si += 1
+            if rows + 2 > t_hist.shape[0]:
+                t_hist, y_hist, a_hist = _grown(t_hist, y_hist, a_hist, rows, rows + 2)
+            if not stored:
+                t_hist[rows] = t_prev
+                y_hist[rows, :] = y_prev
+                a_hist[rows, :, :] = aux_prev
+                rows += 1
+            for j in range(events_before, events):
+                ev_row[j] = rows
+            t_hist[rows] = t
+            y_hist[rows, :] = y
+            a_hist[rows, :, :] = aux
+            rows += 1
+            stored = True
+        else:
+            # The samples in (t_prev, t], interpolated as the caller would.
+            stored = False
+            dt = t - t_prev
+            for _ in range(n_out):
+                if si >= n_out or t_out[si] > t:
+                    break
+                if rows + 1 > t_hist.shape[0]:
+                    t_hist, y_hist, a_hist = _grown(t_hist, y_hist, a_hist, rows, rows + 1)
+                ts = t_out[si]
+                t_hist[rows] = ts
+                if ts == t:
+                    y_hist[rows, :] = y
+                    a_hist[rows, :, :] = aux
+                    stored = True
+                else:
+                    w = min(max((ts - t_prev) / dt, 0.0), 1.0)
+                    for j in range(n):
+                        y_hist[rows, j] = y_prev[j] + w * (y[j] - y_prev[j])
+                    for i in range(nc):
+                        for q in range(NAUX):
+                            a_hist[rows, i, q] = aux_prev[i, q] + w * (aux[i, q] - aux_prev[i, q])
+                rows += 1
+                si += 1
+        if done:
+            return (ST_END if status < 0 else status), rows, events, steps, t, t_hist, y_hist, a_hist
         if first < 0:
             h = h * min(5.0, 0.9 * max(e, 1e-10) ** order_exp)
         # After an event keep the step that the controller last chose.

@@ -10,6 +10,7 @@ lands), the second through burst and descent to the ground.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -89,8 +90,48 @@ class _Segment:
         self.comp_index = comp_index  # indices into the full stack
 
 
-#: Buffer refills a body's integration may take (each doubles the buffer).
-MAX_CHUNKS = 24
+#: History buffers larger than this are not kept for the thread's next flight [float64 values].
+KEEP_BUFFER_VALUES = 4_000_000
+
+_buffers = threading.local()
+
+
+def _history_buffers(n_y: int, n_comp: int, rows: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """History buffers of at least ``rows`` rows for a body of ``n_comp``
+    components: views of this thread's flat buffers, kept from its last
+    flight (the service flies flights in threads; each reuses its own)."""
+    width_a = n_comp * L.NAUX
+    flat = getattr(_buffers, "flat", None)
+    if flat is None or min(flat[0].shape[0], flat[1].shape[0] // n_y, flat[2].shape[0] // width_a) < rows:
+        size = max(rows, 0 if flat is None else flat[0].shape[0])
+        flat = (np.empty(size), np.empty(size * n_y), np.empty(size * width_a))
+        _buffers.flat = flat
+    size = min(flat[0].shape[0], flat[1].shape[0] // n_y, flat[2].shape[0] // width_a)
+    return (
+        flat[0][:size],
+        flat[1][: size * n_y].reshape(size, n_y),
+        flat[2][: size * width_a].reshape(size, n_comp, L.NAUX),
+    )
+
+
+def _keep_buffers(t_h: FloatArray, y_h: FloatArray, a_h: FloatArray) -> None:
+    """Keep the buffers the kernel grew for this thread's next flight, unless they are too large."""
+    if t_h.size + y_h.size + a_h.size <= KEEP_BUFFER_VALUES:
+        _buffers.flat = (t_h, y_h.reshape(-1), a_h.reshape(-1))
+
+
+def output_times(t_origin: float, t_stop: float, interval: float) -> FloatArray:
+    """The sample times of a body's output from ``t_origin`` (its launch)
+    until at most ``t_stop``: every ``interval``, and one minute after the
+    origin (the initial ascent rate's). :func:`_assemble` samples the body on
+    these (and on its events and last time), so the kernel stores its history
+    at them."""
+    grid: FloatArray = np.arange(t_origin, t_stop, interval)
+    minute = t_origin + 60.0
+    k = int(np.searchsorted(grid, minute))
+    if k == len(grid) or grid[k] != minute:
+        grid = np.insert(grid, k, minute)
+    return grid
 
 
 def _run(
@@ -102,9 +143,14 @@ def _run(
     env: Environment,
     opts: FloatArray,
     comp_index: np.ndarray,
+    t_out: FloatArray,
     atol_scale: float = 1.0,
-    steps_hint: int = 4000,
+    rows_hint: int | None = None,
 ) -> _Segment:
+    """Fly one body from (t0, y0) to its end; its history at the sample times
+    ``t_out`` (and around its events). ``rows_hint`` starts the history in
+    buffers of its own of that many rows (the tests' small buffers, which the
+    kernel grows as it goes) instead of the thread's."""
     opts = opts.copy()
     opts[L.O_T_END] = t_end
     n_comp = cfg.shape[0]
@@ -113,70 +159,56 @@ def _run(
     inv_dz = 1.0 / env.spacing_m
     fl = flags.copy()
     n_ev = 16 + 2 * n_comp  # one burst and one opening per component, plus the rest
-    rows = steps_hint
-    parts: list[tuple[FloatArray, FloatArray, FloatArray]] = []
-    events: list[tuple[IntArray, FloatArray, IntArray, IntArray]] = []
-    t_start, y_start, offset = t0, y0, 0
-    for _chunk in range(MAX_CHUNKS):
-        t_h = np.empty(rows)
-        y_h = np.empty((rows, y0.shape[0]))
-        a_h = np.empty((rows, n_comp, L.NAUX))
-        ev_kind = np.empty(n_ev, np.int64)
-        ev_time = np.empty(n_ev)
-        ev_comp = np.empty(n_ev, np.int64)
-        ev_row = np.empty(n_ev, np.int64)
-        status, nr, ne, _steps, _t = K.integrate(
-            t_start,
-            y_start,
-            cfg,
-            fl,
-            env.packed,
-            z0,
-            inv_dz,
-            opts,
-            atol,
-            t_h,
-            y_h,
-            a_h,
-            ev_kind,
-            ev_time,
-            ev_comp,
-            ev_row,
-        )
-        skip = 1 if parts else 0  # a continuation's first row repeats the previous chunk's last
-        parts.append((t_h[skip:nr], y_h[skip:nr], a_h[skip:nr]))
-        events.append((ev_kind[:ne].copy(), ev_time[:ne].copy(), ev_comp[:ne].copy(), ev_row[:ne] - skip + offset))
-        offset += nr - skip
-        if status != L.ST_BUFFER_FULL:
-            break
-        # Full: carry on from the last stored state instead of starting again,
-        # with what the kernel decided so far (an apex ends the float hold;
-        # after an apex or a burst no apex is looked for).
-        kinds = ev_kind[:ne]
-        if np.any(kinds == L.EV_APEX):
-            t_apex = float(ev_time[:ne][kinds == L.EV_APEX][0])
-            opts[L.O_T_END] = min(opts[L.O_T_END], t_apex + opts[L.O_FLOAT_HOLD])
-        if np.any((kinds == L.EV_APEX) | (kinds == L.EV_BURST)):
-            opts[L.O_APEX_ARMED] = 0.0
-        t_start, y_start = float(t_h[nr - 1]), y_h[nr - 1].copy()
-        rows *= 2
+    t_out = t_out[t_out > t0]
+    if rows_hint is None:
+        expected = int(np.searchsorted(t_out, t_end, side="right"))  # samples if the body flies to its end
+        t_h, y_h, a_h = _history_buffers(y0.shape[0], n_comp, min(expected, 4096) + 64)
+        given = t_h.shape[0]
     else:
-        raise SimulationError(f"the flight did not end within {MAX_CHUNKS} buffer refills (t = {_t:.1f} s)")
-    if status == L.ST_FAILED:
-        raise SimulationError(f"integration failed at t = {_t:.1f} s (state not finite or step too small)")
-    return _Segment(
+        t_h, y_h, a_h = np.empty(rows_hint), np.empty((rows_hint, y0.shape[0])), np.empty((rows_hint, n_comp, L.NAUX))
+    ev_kind = np.empty(n_ev, np.int64)
+    ev_time = np.empty(n_ev)
+    ev_comp = np.empty(n_ev, np.int64)
+    ev_row = np.empty(n_ev, np.int64)
+    status, nr, ne, _steps, t_last, t_h, y_h, a_h = K.integrate(
+        t0,
+        y0,
         cfg,
         fl,
-        np.concatenate([p[0] for p in parts]),
-        np.concatenate([p[1] for p in parts]),
-        np.concatenate([p[2] for p in parts]),
-        np.concatenate([e[0] for e in events]),
-        np.concatenate([e[1] for e in events]),
-        np.concatenate([e[2] for e in events]),
-        np.concatenate([e[3] for e in events]),
+        env.packed,
+        z0,
+        inv_dz,
+        opts,
+        atol,
+        t_out,
+        t_h,
+        y_h,
+        a_h,
+        ev_kind,
+        ev_time,
+        ev_comp,
+        ev_row,
+    )
+    seg = _Segment(
+        cfg,
+        fl,
+        t_h[:nr].copy(),
+        y_h[:nr].copy(),
+        a_h[:nr].copy(),
+        ev_kind[:ne].copy(),
+        ev_time[:ne].copy(),
+        ev_comp[:ne].copy(),
+        ev_row[:ne].copy(),
         status,
         comp_index,
     )
+    if rows_hint is None and t_h.shape[0] > given:
+        _keep_buffers(t_h, y_h, a_h)
+    if status == L.ST_BUFFER_FULL:
+        raise SimulationError(f"more events than the kernel records at t = {t_last:.1f} s")
+    if status == L.ST_FAILED:
+        raise SimulationError(f"integration failed at t = {t_last:.1f} s (state not finite or step too small)")
+    return seg
 
 
 def _has_float_balloon(stack_components: Sequence[Component], flags: IntArray | None = None) -> bool:
@@ -281,7 +313,9 @@ def simulate(
         )
 
     t_limit = options.max_duration_s
-    seg1 = _run(cfg, flags, y0, 0.0, t_limit, environment, opts1, np.arange(len(comps)), options.atol_scale)
+    # The payload's output starts at the launch and ends within t_limit of the release at the latest.
+    t_out = output_times(0.0, 2.0 * t_limit, options.output_interval_s)
+    seg1 = _run(cfg, flags, y0, 0.0, t_limit, environment, opts1, np.arange(len(comps)), t_out, options.atol_scale)
     payload_segments = [seg1]
     tow_segments = []
     if seg1.status == L.ST_RELEASED:
@@ -292,7 +326,7 @@ def simulate(
         t_rel = float(seg1.t[-1])
         slots = L.NSLOT
 
-        def fly(idx: np.ndarray, y_body: np.ndarray) -> _Segment:
+        def fly(idx: np.ndarray, y_body: np.ndarray, samples: FloatArray) -> _Segment:
             """One body after the release: its components ``idx`` from state ``y_body``."""
             opts_b = pack_options(system, options, release=False, sun=sun, ground_temperature_K=t_ground)
             armed = _has_float_balloon([comps[i] for i in idx], seg1.flags[idx])
@@ -306,17 +340,20 @@ def simulate(
                 environment,
                 opts_b,
                 idx,
+                samples,
                 options.atol_scale,
             )
 
         # Station-keeping body: everything below the release unit.
         idx_s = np.arange(ri + 1, len(comps))
-        payload_segments.append(fly(idx_s, np.concatenate([y_rel[: L.BASE], y_rel[L.BASE + slots * (ri + 1) :]])))
+        y_s = np.concatenate([y_rel[: L.BASE], y_rel[L.BASE + slots * (ri + 1) :]])
+        payload_segments.append(fly(idx_s, y_s, t_out))
         # Assisting body: the release unit and everything above it.
         idx_t = np.arange(0, ri + 1)
         y_t = np.concatenate([y_rel[: L.BASE], y_rel[L.BASE : L.BASE + slots * (ri + 1)]])
         y_t[2] = y_rel[2] + offsets[ri]
-        tow_segments.append(fly(idx_t, y_t))
+        # Its output starts at the release.
+        tow_segments.append(fly(idx_t, y_t, output_times(t_rel, t_rel + t_limit, options.output_interval_s)))
     elif system.release is not None:
         warnings.append(f"the release trigger ({system.release.kind}) never fired")
 
@@ -364,22 +401,17 @@ _AUX_COLUMNS = {
 }
 
 
-class _Resampler:
-    """Linear interpolation of many columns onto one set of sample times at once."""
-
-    def __init__(self, t_raw: np.ndarray, t_out: np.ndarray):
-        i = np.clip(np.searchsorted(t_raw, t_out, side="right") - 1, 0, len(t_raw) - 2) if len(t_raw) > 1 else None
-        self.i = i
-        if i is not None:
-            self.w = np.clip((t_out - t_raw[i]) / (t_raw[i + 1] - t_raw[i]), 0.0, 1.0)[:, None]
-
-    def __call__(self, columns: np.ndarray) -> np.ndarray:
-        """columns: (n_raw, k) -> (n_out, k)."""
-        if self.i is None:
-            return np.repeat(columns[:1], 1, axis=0)
-        a, b = columns[self.i], columns[self.i + 1]
-        out: np.ndarray = a + self.w * (b - a)
-        return out
+def _sample_rows(t_raw: np.ndarray, t_out: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where each sample time reads the stored rows (times ``t_raw``,
+    ascending): the row at or before it, the fraction of the way to the next
+    row, and the samples that fall between rows (the rest are stored rows).
+    Linear interpolation is then ``a + w (b - a)`` for those only."""
+    if len(t_raw) < 2:
+        zeros = np.zeros(min(len(t_out), 1), np.int64)
+        return zeros, zeros.astype(float), np.zeros(len(zeros), bool)
+    i = np.clip(np.searchsorted(t_raw, t_out, side="right") - 1, 0, len(t_raw) - 2)
+    w = np.clip((t_out - t_raw[i]) / (t_raw[i + 1] - t_raw[i]), 0.0, 1.0)
+    return i, w, w != 0.0
 
 
 def _balloon_order(segments: list[_Segment], comps: Sequence[Component]) -> list[int]:
@@ -422,37 +454,50 @@ def _assemble(
     keep |= pre_burst
     t = t.copy()
     t[pre_burst] -= 1e-6
-    ts = _sample_times(t[keep], options.output_interval_s, np.concatenate([ev_t, [t[0] + 60.0]]))
-    resample = _Resampler(t[keep], ts)
+    kept = np.nonzero(keep)[0]
+    ts = _sample_times(t[kept], options.output_interval_s, np.concatenate([ev_t, [t[0] + 60.0]]))
+    # The kernel stored the rows at the sample times; between rows (around
+    # events and at a body's last step) samples are interpolated.
+    i, w, between = _sample_rows(t[kept], ts)
     balloon_ids = _balloon_order(segments, comps)
     names = list(_STATE_COLUMNS) + list(_AUX_COLUMNS) + list(_FLUX_COLUMNS)
+    state_slots = list(_STATE_COLUMNS.values())
+    aux_slots = list(_AUX_COLUMNS.values()) + list(_FLUX_COLUMNS.values())
     # Only the ballast that ends on this body: the joint segment before a release
     # carries the other body's ballast too, and losing it is no drop.
     own_ballast = {int(i) for i in segments[-1].comp_index if isinstance(comps[int(i)], Ballast)}
-    blocks = []
+    # One column per row of `cols` (positions and velocities, each balloon's
+    # columns, the ballast left), one entry per stored row: sampling gathers
+    # each column's entries contiguously, and every output array is a row.
+    cols = np.empty((6 + len(balloon_ids) * len(names) + 1, len(t)))
+    offset = 0
     for s in segments:
         n_rows = len(s.t)
-        block = [s.y[:, :6]]
-        for gi in balloon_ids:
+        seg = slice(offset, offset + n_rows)
+        cols[:6, seg] = s.y[:, :6].T
+        for j, gi in enumerate(balloon_ids):
+            c0 = 6 + j * len(names)
             where = np.nonzero(s.comp_index == gi)[0]
             if len(where) == 0:
-                block.append(np.full((n_rows, len(names)), np.nan))
+                cols[c0 : c0 + len(names), seg] = np.nan
                 continue
             li = int(where[0])
             b = L.BASE + L.NSLOT * li
-            block.append(s.y[:, [b + j for j in _STATE_COLUMNS.values()]])
-            block.append(s.aux[:, li, list(_AUX_COLUMNS.values()) + list(_FLUX_COLUMNS.values())])
+            cols[c0 : c0 + len(state_slots), seg] = s.y[:, [b + q for q in state_slots]].T
+            cols[c0 + len(state_slots) : c0 + len(names), seg] = s.aux[:, li, aux_slots].T
         ballast = [li for li in range(len(s.comp_index)) if int(s.comp_index[li]) in own_ballast]
-        left = sum((s.y[:, L.slot(li, L.S_GAS)] for li in ballast), np.zeros(n_rows))
-        block.append(left[:, None])  # last column: ballast left on the body
-        blocks.append(np.hstack(block))
-    out = resample(np.vstack(blocks)[keep])
-    east, north = out[:, 0], out[:, 1]
+        cols[-1, seg] = sum((s.y[:, L.slot(li, L.S_GAS)] for li in ballast), np.zeros(n_rows))
+        offset += n_rows
+    out = cols[:, kept[i]]
+    if np.any(between):
+        a = out[:, between]
+        out[:, between] = a + w[between] * (cols[:, kept[i[between] + 1]] - a)
+    east, north = out[0], out[1]
     lat, lon = _to_geographic(system.site, east, north)
     series = []
     for j, gi in enumerate(balloon_ids):
-        cols = out[:, 6 + j * len(names) : 6 + (j + 1) * len(names)]
-        arrays = {c: cols[:, k].copy() for k, c in enumerate(names)}
+        block = out[6 + j * len(names) : 6 + (j + 1) * len(names)]
+        arrays = {c: block[k] for k, c in enumerate(names)}
         empty = ~(arrays["gas_mass_kg"] > 0)  # burst (or not on this body): no gas to have a temperature
         for c in ("gas_temperature_K", "film_temperature_K"):
             arrays[c][empty] = np.nan
@@ -465,15 +510,15 @@ def _assemble(
         time_s=ts,
         latitude_deg=lat,
         longitude_deg=lon,
-        altitude_m=out[:, 2].copy(),
-        east_m=east.copy(),
-        north_m=north.copy(),
-        velocity_east_m_s=out[:, 3].copy(),
-        velocity_north_m_s=out[:, 4].copy(),
-        velocity_up_m_s=out[:, 5].copy(),
+        altitude_m=out[2],
+        east_m=east,
+        north_m=north,
+        velocity_east_m_s=out[3],
+        velocity_north_m_s=out[4],
+        velocity_up_m_s=out[5],
         balloons=tuple(series),
         end_reason=_END_REASONS.get(segments[-1].status, "end"),
-        ballast_remaining_kg=out[:, -1].copy() if own_ballast else None,
+        ballast_remaining_kg=out[-1] if own_ballast else None,
         ballast_names=tuple(comps[i].name for i in sorted(own_ballast)),
     )
 

@@ -102,6 +102,7 @@ def test_constant_wind_carries_a_neutral_body_exactly_along_it():
     m = minimum_gas_mass(stack, "b", env, z0)
     stack = stack.with_gas_mass("b", m)
     cfg = pack_stack(stack)
+    cfg[:, L.C_DIFFUSIVITY] = 0.0  # no gas through the film: it would sink the neutral body over the half hour
     flags = np.zeros((2, 2), np.int64)
     y0 = initial_state(stack, env, z0)
     opts = np.zeros(L.NOPT)
@@ -115,8 +116,9 @@ def test_constant_wind_carries_a_neutral_body_exactly_along_it():
     t_h, y_h, a_h = np.empty(n), np.empty((n, y0.size)), np.empty((n, 2, L.NAUX))
     ev = (np.empty(16, np.int64), np.empty(16), np.empty(16, np.int64), np.empty(16, np.int64))
     atol = np.full(y0.size, 1e-6)
-    status, rows, *_ = K.integrate(
-        0.0, y0, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, t_h, y_h, a_h, *ev
+    samples = np.arange(0.0, 1800.0, 5.0)  # the history is stored at these times (and at the ends)
+    status, rows, _, _, _, t_h, y_h, a_h = K.integrate(
+        0.0, y0, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, samples, t_h, y_h, a_h, *ev
     )
     y = y_h[:rows]
     cross = y[:, 0] * -3.0 - y[:, 1] * 7.0  # zero when the track is along (7, -3)
@@ -128,8 +130,8 @@ def test_constant_wind_carries_a_neutral_body_exactly_along_it():
     # Moving with the wind from the start, it drifts exactly with it: x = u t, y = v t.
     y1 = y0.copy()
     y1[3], y1[4] = 7.0, -3.0
-    status, rows, *_ = K.integrate(
-        0.0, y1, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, t_h, y_h, a_h, *ev
+    status, rows, _, _, _, t_h, y_h, a_h = K.integrate(
+        0.0, y1, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, samples, t_h, y_h, a_h, *ev
     )
     np.testing.assert_allclose(y_h[:rows, 0], 7.0 * t_h[:rows], atol=1e-6)
     np.testing.assert_allclose(y_h[:rows, 1], -3.0 * t_h[:rows], atol=1e-6)

@@ -133,28 +133,22 @@ def test_float_trigger_does_not_fire_far_above_its_target():
 
 
 @pytest.mark.parametrize("name", ["paper-exp1-dual", "nasa-zpb-ballast-night"])
-def test_a_full_buffer_resumes_instead_of_starting_again(name, monkeypatch):
-    # The integration carries on from its last stored state when its history buffer fills: a flight stored in
-    # many small chunks (with a release, a burst, an apex that ends the float hold, ballast drops) is the same
-    # flight as one stored in a single buffer, to the integrator's tolerance.
+def test_a_full_buffer_grows_without_changing_the_flight(name, monkeypatch):
+    # The kernel grows a full history buffer and carries on: a flight stored in buffers that start at 8 rows
+    # (with a release, a burst, an apex that ends the float hold, ballast drops) is the same flight, to the
+    # last bit, as one stored in the thread's buffers.
     import functools
 
     from app import library
     from app.physics import simulate as sim
 
-    whole = library.predict(name).metrics
-    monkeypatch.setattr(sim, "_run", functools.partial(sim._run, steps_hint=64))
-    chunked = library.predict(name).metrics
-    for key in (
-        "time_to_float_s",
-        "float_altitude_m",
-        "burst_time_s",
-        "tow_landing_time_s",
-        "night_min_altitude_m",
-        "ballast_dropped_kg",
-        "payload_landing_time_s",
-    ):
-        a, b = whole[key], chunked[key]
-        assert (a is None) == (b is None), key
+    whole = library.predict(name)
+    monkeypatch.setattr(sim, "_run", functools.partial(sim._run, rows_hint=8))
+    grown = library.predict(name)
+    assert grown.metrics == whole.metrics
+    for body in ("payload", "tow"):
+        a, b = whole.result.body(body), grown.result.body(body)
+        assert (a is None) == (b is None)
         if a is not None:
-            assert b == pytest.approx(a, rel=2e-3, abs=1.0), key
+            np.testing.assert_array_equal(a.altitude_m, b.altitude_m)
+            np.testing.assert_array_equal(a.time_s, b.time_s)
