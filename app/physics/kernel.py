@@ -914,6 +914,7 @@ def integrate(
     t_end = opts[O_T_END]
     z_top = z0 + (env.shape[1] - 1) / inv_dz
     h = 1.0
+    g0_known = False  # g0 holds the event values at (t, y) from the last step's end
     while True:
         if events >= max_events - 2:
             return ST_BUFFER_FULL, rows, events, steps, t, t_hist, y_hist, a_hist
@@ -955,8 +956,10 @@ def integrate(
             continue
         steps += 1
         events_before = events
-        # Accepted: look for events crossing inside (t, t + h].
-        _event_values(t, y, aux, cfg, flags, opts, airborne, apex_armed, t_end, g0)
+        # Accepted: look for events crossing inside (t, t + h]. The values at
+        # (t, y) are the last step's end values unless something changed there.
+        if not g0_known:
+            _event_values(t, y, aux, cfg, flags, opts, airborne, apex_armed, t_end, g0)
         _event_values(
             t + h, y_new, aux_new, cfg, flags, opts, airborne or y_new[2] > opts[O_GROUND] + 1.0, apex_armed, t_end, g1
         )
@@ -1121,11 +1124,16 @@ def integrate(
                         changed = True
         if changed or first >= 0:
             rhs(t, y, cfg, flags, env, z0, inv_dz, opts, k1, aux, jac)
+            g0_known = False
         else:
             for j in range(n):
                 k1[j] = k[6, j]
             aux[:, :] = aux_new
             jac[:, :] = jac_new
+            # Nothing changed at the step's end: its event values are the next step's start values.
+            for j in range(4 + nc):
+                g0[j] = g1[j]
+            g0_known = True
         if opts[O_THERMAL] == 0.0:
             for i in range(nc):
                 kind = int(cfg[i, C_KIND])
