@@ -1,4 +1,6 @@
-"""The database: soundings, plans, simulations (the job queue) and results.
+"""The database: soundings, plans, simulations (the job queue) and results;
+schedules that file simulations on a timetable, their webhook deliveries,
+and the files the workers ingested from the sounding drop folder.
 
 Trajectories are stored as one compressed blob per simulation (numpy .npz of
 the sampled columns per body, with a schema version), not a row per step.
@@ -9,7 +11,19 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Literal, get_args
 
-from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Index, Integer, LargeBinary, String, Text
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 JobState = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -62,7 +76,11 @@ class SimulationRow(Base):
 
     __tablename__ = "simulations"
     # An Idempotency-Key is unique per owner: two keys' callers may use the same one.
-    __table_args__ = (Index("uq_simulations_owner_idempotency_key", "owner", "idempotency_key", unique=True),)
+    # A schedule's run is unique per slot: the backstop of "one firing per slot".
+    __table_args__ = (
+        Index("uq_simulations_owner_idempotency_key", "owner", "idempotency_key", unique=True),
+        Index("uq_simulations_schedule_slot", "schedule_id", "slot_at", unique=True),
+    )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow, index=True)
@@ -84,6 +102,9 @@ class SimulationRow(Base):
     parent_id: Mapped[int | None] = mapped_column(ForeignKey("simulations.id"), nullable=True, index=True)
     spec: Mapped[dict | None] = mapped_column(JSON, nullable=True)  # ensemble/study request; a chunk's item range
     pruned_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)  # result removed
+    # A schedule's run: the schedule and the slot it fired for (its launch is slot_at + the schedule's offset).
+    schedule_id: Mapped[int | None] = mapped_column(ForeignKey("schedules.id"), nullable=True)
+    slot_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 
 
 class ResultRow(Base):
@@ -106,3 +127,82 @@ class WorkerRow(Base):
 
     id: Mapped[str] = mapped_column(String(100), primary_key=True)
     seen_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class ScheduleRow(Base):
+    """A prediction filed on a timetable (``interval_s`` or a 5-field UTC
+    ``cron``). ``next_run_at`` is the next slot (None while inactive); a
+    worker that fires a slot moves it on in the transaction that inserts
+    the run, guarded by ``version`` (bumped by every change), so one slot
+    fires once however many workers poll."""
+
+    __tablename__ = "schedules"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    owner: Mapped[str] = owner_column()
+    # What to fly: a stored plan (read at each firing: a plan gone fails that run) or a bundled scenario.
+    plan_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    scenario: Mapped[str | None] = mapped_column(String(100), nullable=True)
+    launch_offset_s: Mapped[float] = mapped_column(Float, default=0.0)
+    launch_site: Mapped[dict | None] = mapped_column(JSON, nullable=True)
+    criteria: Mapped[dict | None] = mapped_column(JSON, nullable=True)
+    interval_s: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    cron: Mapped[str | None] = mapped_column(String(100), nullable=True)
+    sounding: Mapped[dict | None] = mapped_column(
+        JSON, nullable=True
+    )  # {"latest": true} | {"station": ..} | {"id": ..}
+    thermal: Mapped[bool | None] = mapped_column(Boolean, nullable=True)
+    ensemble: Mapped[dict | None] = mapped_column(JSON, nullable=True)
+    webhook_url: Mapped[str | None] = mapped_column(String(2000), nullable=True)
+    notify: Mapped[str] = mapped_column(String(16), default="always")
+    active: Mapped[bool] = mapped_column(Boolean, default=True)
+    next_run_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True, index=True)
+    last_slot_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    version: Mapped[int] = mapped_column(Integer, default=1)
+
+
+class DeliveryRow(Base):
+    """One webhook notification of a finished run, with its attempts. The
+    body is fixed when the delivery is made (every attempt sends, and signs,
+    the same bytes). A worker claims a due delivery by moving
+    ``next_attempt_at`` past its attempt's timeout, so a worker that dies
+    mid-attempt leaves it due again, not lost."""
+
+    __tablename__ = "webhook_deliveries"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    owner: Mapped[str] = owner_column()
+    schedule_id: Mapped[int] = mapped_column(ForeignKey("schedules.id"), index=True)
+    simulation_id: Mapped[int] = mapped_column(ForeignKey("simulations.id"), unique=True)
+    url: Mapped[str] = mapped_column(String(2000))
+    body: Mapped[str] = mapped_column(Text)
+    signed: Mapped[bool] = mapped_column(Boolean, default=False)
+    # pending -> delivered | failed; skipped: notify=verdict_change and the verdict did not change.
+    state: Mapped[str] = mapped_column(String(16), default="pending", index=True)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    next_attempt_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True, index=True)
+    delivered_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    last_status: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    last_error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    log: Mapped[list] = mapped_column(JSON, default=list)  # [{attempt, at, status, error, duration_s}]
+
+
+class IngestedFileRow(Base):
+    """A file of the sounding drop folder a worker has read, by name, size and
+    modification time (a file changed in place is read again): the sounding
+    it gave, or why it could not be read. Its unique key is the claim: two
+    workers scanning the folder store a file once."""
+
+    __tablename__ = "ingested_files"
+    __table_args__ = (Index("uq_ingested_files_name_size_mtime", "name", "size", "mtime_ns", unique=True),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    seen_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    name: Mapped[str] = mapped_column(String(500))
+    size: Mapped[int] = mapped_column(BigInteger)
+    mtime_ns: Mapped[int] = mapped_column(BigInteger)
+    sounding_id: Mapped[int | None] = mapped_column(ForeignKey("soundings.id"), nullable=True)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
