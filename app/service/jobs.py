@@ -5,6 +5,8 @@ ensemble's members or a study's points); the worker that finishes a batch's
 last chunk settles the batch: it summarises the chunks (and, for an
 ensemble, flies the nominal plan) and stores the batch's result in the same
 transaction that marks it succeeded. A chunk that fails fails its batch.
+The worker that finishes a schedule's run makes its webhook notice
+(app.service.webhooks).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from app.schemas.study import StudySpec
 from app.service import ensemble as E
 from app.service import predictions as svc
 from app.service import studies as St
+from app.service import webhooks
 from app.store import queue
 from app.store.models import ResultRow, SimulationRow
 
@@ -109,6 +112,8 @@ def _run_claimed(session: Session, session_factory, job: SimulationRow, worker_i
             )
     elif not queue.fail(session, job.id, worker_id, reason, code):
         log.info("failure not recorded: the job was cancelled or reclaimed meanwhile")
+    if job.schedule_id is not None:  # a schedule's run: its webhook notice
+        webhooks.record_if_scheduled(session, job.id)
     if job.parent_id is not None:
         settle(session, job.parent_id)
 
@@ -220,6 +225,7 @@ def _finish(
             log.info("batch succeeded")
         else:
             log.warning("batch failed: %s", error.splitlines()[0])
+        webhooks.record_if_scheduled(session, parent_id)  # a schedule's ensemble run: its notice
     return settled
 
 

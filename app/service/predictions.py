@@ -60,9 +60,15 @@ _SOUNDING_ARRAYS = (
 
 
 def store_sounding(
-    session: Session, data: bytes | str, fmt: str | None = None, source: str = "upload", owner: str = ""
+    session: Session,
+    data: bytes | str,
+    fmt: str | None = None,
+    source: str = "upload",
+    owner: str = "",
+    commit: bool = True,
 ) -> SoundingRow:
-    """Parse and store a sounding as ``owner``'s (raises SoundingError naming the line)."""
+    """Parse and store a sounding as ``owner``'s (raises SoundingError naming
+    the line); ``commit`` False leaves it flushed in the caller's transaction."""
     s = read_sounding(data, fmt, source)
     buf = io.BytesIO()
     np.savez_compressed(buf, **{k: getattr(s, k) for k in _SOUNDING_ARRAYS})
@@ -75,7 +81,10 @@ def store_sounding(
         levels=buf.getvalue(),
     )
     session.add(row)
-    session.commit()
+    if commit:
+        session.commit()
+    else:
+        session.flush()
     return row
 
 

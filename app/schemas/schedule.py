@@ -1,0 +1,199 @@
+"""Scheduled predictions: what to fly, on which timetable, through which
+sounding, and whom to tell (a webhook) when each run has finished.
+
+The rules that tie fields together (one plan source, one timetable) are
+checked by :func:`app.service.schedules.check`, which names the field at
+fault; each field's own rules are here."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, Literal
+from urllib.parse import urlsplit
+
+from croniter import croniter
+from pydantic import Field, field_validator
+
+from app.schemas.base import Strict
+from app.schemas.ensemble import EnsembleSpec
+from app.schemas.ids import RowId
+from app.schemas.plan import LaunchSite
+
+#: The shortest interval between two runs [s].
+MIN_INTERVAL_S = 10
+#: The longest: a year [s].
+MAX_INTERVAL_S = 366 * 86_400
+#: How far the launch may lie from the run's slot [s]: a week before to 30 days after.
+MIN_OFFSET_S, MAX_OFFSET_S = -7 * 86_400, 30 * 86_400
+
+Notify = Literal["always", "verdict_change"]
+_CRON_PROBE = datetime(2026, 1, 1, tzinfo=UTC)
+#: An absolute http(s) URL with a host (check_webhook_url checks it again, with urllib's parser).
+WEBHOOK_URL = r"^https?://[A-Za-z0-9\[][^\s/?#@]*(?:[/?#][^\s]*)?$"
+
+
+class LatestForStation(Strict):
+    """Fly the newest stored sounding of one station (the schedule owner's)."""
+
+    latest_for_station: str = Field(
+        min_length=1,
+        max_length=64,
+        description="The station, as stored soundings name it (the file's station id or name)",
+        examples=["OUN"],
+    )
+
+
+class SoundingById(Strict):
+    """Fly one stored sounding at every run."""
+
+    id: RowId = Field(description="A stored sounding's id", examples=[1])
+
+
+#: "latest": the owner's newest stored sounding (by observation time, then id);
+#: {"latest_for_station": ...}: the same for one station; {"id": N}: that one;
+#: null: the plan's own atmosphere. Resolved when each run fires.
+SoundingChoice = Literal["latest"] | LatestForStation | SoundingById | None
+
+
+def check_cron(value: str | None) -> str | None:
+    """A 5-field cron expression (minute hour day-of-month month day-of-week,
+    UTC), normalised to single spaces; ValueError otherwise."""
+    if value is None:
+        return None
+    fields = value.split()
+    if len(fields) != 5:
+        raise ValueError(f"a cron expression has 5 fields (minute hour day month weekday), not {len(fields)}")
+    text = " ".join(fields)
+    if not croniter.is_valid(text):
+        raise ValueError(f"{text!r} is not a valid cron expression")
+    try:  # valid, yet a date that never comes (30 February) finds no slot
+        croniter(text, _CRON_PROBE).get_next(datetime)
+    except Exception as exc:
+        raise ValueError(f"{text!r} has no slot: {exc}") from exc
+    return text
+
+
+def check_webhook_url(value: str | None) -> str | None:
+    """An absolute http or https URL with a host; ValueError otherwise."""
+    if value is None:
+        return None
+    if any(c.isspace() for c in value):
+        raise ValueError("a webhook URL has no spaces")
+    parts = urlsplit(value)
+    if parts.scheme not in ("http", "https") or not parts.hostname:
+        raise ValueError("must be an absolute http:// or https:// URL")
+    return value
+
+
+def _not_null(schema: dict[str, Any]) -> None:
+    """Document an optional field as a value or absent, never null."""
+    branches = [b for b in schema.pop("anyOf", []) if b.get("type") != "null"]
+    if len(branches) == 1:
+        schema.update(branches[0])
+    elif branches:
+        schema["anyOf"] = branches
+    schema.pop("default", None)
+
+
+class _ScheduleFields(Strict):
+    """The fields a schedule is made of, each optional (an update gives some)."""
+
+    plan_id: RowId | None = Field(None, description="A stored plan's id (read again at every run)", examples=[1])
+    scenario: str | None = Field(
+        None, min_length=1, max_length=100, description="A bundled scenario's name", examples=["paper-exp1-dual"]
+    )
+    # These three are a value or absent: None stands for "not given" (null is refused, see service.schedules).
+    launch_offset_s: float | None = Field(
+        None,
+        json_schema_extra=_not_null,
+        ge=MIN_OFFSET_S,
+        le=MAX_OFFSET_S,
+        description="Each run launches at its slot time plus this [s] (default 0: at the slot)",
+        examples=[3600.0],
+    )
+    launch_site: LaunchSite | None = Field(None, description="Launch from here instead of the plan's site")
+    criteria: dict[str, Any] | None = Field(
+        None,
+        description="Criteria to set on the plan's (names as in the plan's criteria); null values switch one off",
+        examples=[{"max_sounding_age_h": 6}],
+    )
+    interval_s: int | None = Field(
+        None,
+        ge=MIN_INTERVAL_S,
+        le=MAX_INTERVAL_S,
+        description="Run every this many seconds, the first at once [s]; or give cron",
+        examples=[21600],
+    )
+    cron: str | None = Field(
+        None,
+        max_length=100,
+        description="Run at the slots of this 5-field cron expression (minute hour day month weekday), in UTC; "
+        "or give interval_s",
+        examples=["30 5,17 * * *"],
+    )
+    sounding: SoundingChoice = Field(
+        None,
+        description='"latest" (the newest stored sounding), {"latest_for_station": ID}, {"id": N}, or null '
+        "(the plan's atmosphere); resolved when each run fires",
+        examples=["latest", {"latest_for_station": "OUN"}],
+    )
+    thermal: bool | None = Field(None, description="Thermal model on/off; default: the plan's option", examples=[True])
+    ensemble: EnsembleSpec | None = Field(None, description="Run each slot as a Monte Carlo ensemble of the plan")
+    webhook_url: str | None = Field(
+        None,
+        max_length=2000,
+        pattern=WEBHOOK_URL,
+        description="POSTed a signed JSON notice when each run finishes (http or https)",
+        examples=["https://ops.example/hooks/stratoplan"],
+    )
+    notify: Notify | None = Field(
+        None,
+        json_schema_extra=_not_null,
+        description="always: a notice per finished run; verdict_change: only when the verdict differs from "
+        "the previous finished run's (default always)",
+        examples=["verdict_change"],
+    )
+    active: bool | None = Field(
+        None, description="Whether it fires (default true)", examples=[True], json_schema_extra=_not_null
+    )
+
+    @field_validator("cron")
+    @classmethod
+    def _cron(cls, v: str | None) -> str | None:
+        return check_cron(v)
+
+    @field_validator("webhook_url")
+    @classmethod
+    def _url(cls, v: str | None) -> str | None:
+        return check_webhook_url(v)
+
+
+class ScheduleCreate(_ScheduleFields):
+    """A scheduled prediction: one of plan_id or scenario, one of interval_s
+    or cron; the rest optional. Each run is an ordinary simulation (listed
+    under the schedule's runs) launched at its slot plus launch_offset_s."""
+
+    model_config = {
+        "json_schema_extra": {
+            "examples": [
+                {
+                    "scenario": "weather-balloon-totex-1200",
+                    "cron": "30 5,17 * * *",
+                    "launch_offset_s": 1800,
+                    "sounding": {"latest_for_station": "OUN"},
+                    "thermal": False,
+                    "webhook_url": "https://ops.example/hooks/stratoplan",
+                    "notify": "verdict_change",
+                },
+                {"scenario": "paper-exp1-dual", "interval_s": 21600, "sounding": "latest"},
+            ]
+        }
+    }
+
+
+class ScheduleUpdate(_ScheduleFields):
+    """A change to a schedule: the fields given replace its own (null clears
+    an optional one). Giving plan_id or scenario replaces the other, and so
+    do interval_s and cron; a new timetable, or active again, starts from now."""
+
+    model_config = {"json_schema_extra": {"examples": [{"active": False}, {"cron": "0 */3 * * *"}]}}

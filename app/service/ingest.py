@@ -1,0 +1,115 @@
+"""The sounding drop folder (``STRATOPLAN_SOUNDING_DIR``): the workers read
+new files from it and store them as soundings.
+
+A file is known by its name, size and modification time (the
+``ingested_files`` table): a new file, or one rewritten in place, is read
+once; the folder is never written to (it may be a read-only mount or a
+synced directory). Recording the file is the claim: its unique key lets one
+of several workers scanning together store it, in the transaction that
+stores the sounding. A file that cannot be read is recorded with the reason
+and logged, and not tried again until it changes. Hidden files (``.name``),
+files modified in the last few seconds (still being written) and
+subfolders are passed over.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from sqlalchemy import select, tuple_
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from app.errors import SoundingError
+from app.logs import get_logger
+from app.service import predictions as svc
+from app.store.db import write_lock
+from app.store.models import IngestedFileRow
+
+log = get_logger(__name__)
+
+#: Larger files are recorded as refused, not read [bytes].
+MAX_FILE_BYTES = 20_000_000
+#: A file modified more recently than this may still be being written [s].
+SETTLE_S = 2.0
+
+
+@dataclass(frozen=True)
+class Ingested:
+    """What one scan did with one file: the sounding stored, or why not."""
+
+    name: str
+    sounding_id: int | None
+    error: str | None
+
+
+def scan(session: Session, folder: str | Path, owner: str = "", settle_s: float = SETTLE_S) -> list[Ingested]:
+    """Store the new files of ``folder`` as ``owner``'s soundings."""
+    root = Path(folder)
+    try:
+        entries = [(p, p.stat()) for p in sorted(root.iterdir()) if not p.name.startswith(".") and p.is_file()]
+    except OSError as exc:
+        log.warning("sounding folder %s cannot be read: %s", root, exc)
+        return []
+    cutoff = time.time_ns() - int(settle_s * 1e9)
+    candidates = {(p.name, st.st_size, st.st_mtime_ns): p for p, st in entries if st.st_mtime_ns <= cutoff}
+    if not candidates:
+        return []
+    key = tuple_(IngestedFileRow.name, IngestedFileRow.size, IngestedFileRow.mtime_ns)
+    known = set()
+    names = list(candidates)
+    for i in range(0, len(names), 200):
+        known |= {
+            tuple(r)
+            for r in session.execute(
+                select(IngestedFileRow.name, IngestedFileRow.size, IngestedFileRow.mtime_ns).where(
+                    key.in_(names[i : i + 200])
+                )
+            ).all()
+        }
+    session.rollback()
+    out = []
+    for k, path in candidates.items():
+        if k not in known:
+            done = ingest_file(session, path, k[1], k[2], owner)
+            if done is not None:
+                out.append(done)
+    return out
+
+
+def ingest_file(session: Session, path: Path, size: int, mtime_ns: int, owner: str) -> Ingested | None:
+    """Record and store one file; None when another worker has it."""
+    data: bytes | None = None
+    error: str | None = None
+    if size > MAX_FILE_BYTES:
+        error = f"{path.name}: {size} bytes, over the {MAX_FILE_BYTES}-byte limit"
+    else:
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            error = f"{path.name}: cannot be read: {exc.strerror or exc}"
+    record = IngestedFileRow(name=path.name, size=size, mtime_ns=mtime_ns)
+    try:
+        with write_lock(session):
+            session.add(record)
+            session.flush()  # the claim: a second worker's insert of the same file fails here, or at its commit
+            if data is not None:
+                try:
+                    record.sounding_id = svc.store_sounding(session, data, None, path.name, owner, commit=False).id
+                except SoundingError as exc:
+                    error = str(exc)
+                except Exception as exc:  # a reader's bug: record it, never stop the worker
+                    log.exception("sounding folder: reading %s failed", path.name)
+                    error = f"{path.name}: internal error ({type(exc).__name__}) reading it; see the worker log"
+            record.error = error
+            session.commit()
+    except IntegrityError:
+        session.rollback()
+        return None
+    if error:
+        log.warning("sounding folder: %s not stored: %s", path.name, error)
+    else:
+        log.info("sounding folder: %s stored as sounding %d", path.name, record.sounding_id)
+    return Ingested(path.name, record.sounding_id, error)

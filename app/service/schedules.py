@@ -1,0 +1,375 @@
+"""Scheduled predictions: keep schedules, and fire their slots as runs.
+
+A schedule's slots are every ``interval_s`` from when its timetable was set
+(the first at once), or the slots of its 5-field UTC ``cron``. A worker that
+finds a schedule due fires ONE run for the latest slot that has come and
+moves ``next_run_at`` to the first slot strictly after now, in one
+transaction (:func:`app.store.schedules.fire`): slots missed while no worker
+ran fire once, not once each. Each run is an ordinary simulation row
+(``schedule_id``, ``slot_at``) launched at its slot plus ``launch_offset_s``,
+with the sounding the schedule names resolved at that moment. A run that
+cannot be made (its plan or sounding gone) is stored failed, with the
+reason, and notified like any other.
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+from croniter import croniter
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from app.errors import INTERNAL_ERROR, InputError, NotFound, StratoplanError, error_info
+from app.logs import get_logger
+from app.schemas.ensemble import EnsembleSpec
+from app.schemas.plan import LaunchOverrides, LaunchSite
+from app.schemas.schedule import ScheduleCreate, ScheduleUpdate
+from app.service import predictions as svc
+from app.service import webhooks
+from app.store import schedules as store
+from app.store.db import write_lock
+from app.store.models import DeliveryRow, PlanRow, ResultRow, ScheduleRow, SimulationRow, SoundingRow
+from app.store.schedules import aware
+
+log = get_logger(__name__)
+
+#: What a schedule's run is listed as finished with (GET .../latest, notify=verdict_change).
+FINISHED = ("succeeded", "failed")
+#: The fields a request sets, as the row stores them.
+FIELDS = (
+    "plan_id",
+    "scenario",
+    "launch_offset_s",
+    "launch_site",
+    "criteria",
+    "interval_s",
+    "cron",
+    "sounding",
+    "thermal",
+    "ensemble",
+    "webhook_url",
+    "notify",
+    "active",
+)
+#: Fields that cannot be null, and what they are when a schedule is created without them.
+DEFAULTS: dict[str, Any] = {"launch_offset_s": 0.0, "notify": "always", "active": True}
+#: Either field of a pair replaces the other.
+PAIRS = {"plan_id": "scenario", "scenario": "plan_id", "interval_s": "cron", "cron": "interval_s"}
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+# --------------------------------------------------------------------------
+# Timetables
+# --------------------------------------------------------------------------
+
+
+def first_slot(interval_s: int | None, cron: str | None, now: datetime) -> datetime:
+    """The first slot of a timetable set (or made active) at ``now``: now
+    itself for an interval, the next cron slot strictly after now otherwise."""
+    if interval_s is not None:
+        return now
+    return croniter(cron, now).get_next(datetime)
+
+
+def step(interval_s: int | None, cron: str | None, due: datetime, now: datetime) -> tuple[datetime, datetime]:
+    """(the slot to fire, the next slot) for a schedule due at ``due`` <= ``now``:
+    the latest slot at or before now, and the first strictly after it."""
+    if interval_s is not None:
+        k = math.floor((now - due).total_seconds() / interval_s)
+        slot = due + timedelta(seconds=max(k, 0) * interval_s)
+        return slot, slot + timedelta(seconds=interval_s)
+    nxt = croniter(cron, now).get_next(datetime)
+    slot = croniter(cron, nxt).get_prev(datetime)
+    return max(slot, due), nxt
+
+
+# --------------------------------------------------------------------------
+# Keeping schedules
+# --------------------------------------------------------------------------
+
+
+def _values(body: ScheduleCreate | ScheduleUpdate) -> dict[str, Any]:
+    """The fields a request gave, as the row stores them (JSON for the objects)."""
+    out: dict[str, Any] = {}
+    for name in body.model_fields_set & set(FIELDS):
+        value = getattr(body, name)
+        out[name] = value.model_dump(mode="json") if hasattr(value, "model_dump") else value
+    return out
+
+
+def check(session: Session, fields: dict[str, Any], scope: str | None, now: datetime) -> None:
+    """A schedule's fields taken together: one plan source, one timetable,
+    a plan and a sounding the caller sees, and a plan that builds with the
+    schedule's launch site and criteria. Errors name the field."""
+    for name, default in DEFAULTS.items():
+        if fields.get(name) is None:
+            raise InputError(f"must not be null (default {default!r})", field=name)
+    if (fields.get("plan_id") is None) == (fields.get("scenario") is None):
+        raise InputError("give one of plan_id or scenario", field="plan_id")
+    if (fields.get("interval_s") is None) == (fields.get("cron") is None):
+        raise InputError("give one of interval_s or cron", field="interval_s")
+    if fields.get("plan_id") is not None:
+        svc.get(session, PlanRow, fields["plan_id"], scope)
+    sounding = fields.get("sounding")
+    if isinstance(sounding, dict) and "id" in sounding:
+        try:
+            svc.get(session, SoundingRow, sounding["id"], scope)
+        except NotFound as exc:
+            raise NotFound(str(exc), field="sounding.id") from exc
+    launch = first_slot(fields.get("interval_s"), fields.get("cron"), now) + timedelta(
+        seconds=fields["launch_offset_s"]
+    )
+    svc.check_buildable(_plan_json(session, fields, launch, scope))
+
+
+def _overrides(fields: dict[str, Any], launch: datetime) -> LaunchOverrides:
+    site = fields.get("launch_site")
+    return LaunchOverrides(
+        launch_time_utc=launch,
+        launch_site=None if site is None else LaunchSite.model_validate(site),
+        criteria=fields.get("criteria"),
+    )
+
+
+def _plan_json(session: Session, fields: dict[str, Any], launch: datetime, scope: str | None) -> str:
+    """The plan a run at ``launch`` flies, as JSON."""
+    body = svc.resolve_plan_json(session, None, fields.get("plan_id"), fields.get("scenario"), scope)
+    return svc._overridden(body, _overrides(fields, launch))
+
+
+def _fields_of(row: ScheduleRow) -> dict[str, Any]:
+    return {name: getattr(row, name) for name in FIELDS}
+
+
+def create(
+    session: Session, body: ScheduleCreate, owner: str = "", scope: str | None = None, now: datetime | None = None
+) -> ScheduleRow:
+    """Store ``owner``'s new schedule; its first slot is now (interval) or
+    the next cron slot."""
+    now = now or _now()
+    fields = {**DEFAULTS, **_values(body)}
+    check(session, fields, scope, now)
+    row = ScheduleRow(owner=owner, created_at=now, updated_at=now, version=1, **fields)
+    row.next_run_at = first_slot(row.interval_s, row.cron, now) if row.active else None
+    with write_lock(session):
+        session.add(row)
+        session.commit()
+    log.info("schedule %d created: %s", row.id, describe(row))
+    return row
+
+
+def update(
+    session: Session, row: ScheduleRow, body: ScheduleUpdate, scope: str | None = None, now: datetime | None = None
+) -> ScheduleRow:
+    """Change a schedule: the fields given replace its own (a pair's other
+    field is cleared); a new timetable, or active again, starts from now."""
+    now = now or _now()
+    given = _values(body)
+    for name, other in PAIRS.items():
+        if name in given and other in given and given[name] is not None and given[other] is not None:
+            raise InputError(f"give {name} or {other}, not both", field=other)
+    fields = _fields_of(row)
+    for name, value in given.items():
+        fields[name] = value
+        if value is not None and name in PAIRS:
+            fields[PAIRS[name]] = None
+    check(session, fields, scope, now)
+    retimed = any(fields[k] != getattr(row, k) for k in ("interval_s", "cron")) or (fields["active"] and not row.active)
+    for name, value in fields.items():
+        setattr(row, name, value)
+    if not row.active:
+        row.next_run_at = None
+    elif retimed or row.next_run_at is None:
+        row.next_run_at = first_slot(row.interval_s, row.cron, now)
+    row.updated_at = now
+    row.version += 1  # a worker that read the old version cannot fire it
+    with write_lock(session):
+        session.commit()
+    log.info("schedule %d updated: %s", row.id, describe(row))
+    return row
+
+
+def delete(session: Session, row: ScheduleRow) -> None:
+    """Delete a schedule and its pending notices; its runs stay, as
+    ordinary simulations."""
+    with write_lock(session):
+        session.query(SimulationRow).filter(SimulationRow.schedule_id == row.id).update(
+            {SimulationRow.schedule_id: None}, synchronize_session=False
+        )
+        session.query(DeliveryRow).filter(DeliveryRow.schedule_id == row.id).delete(synchronize_session=False)
+        session.delete(row)
+        session.commit()
+    log.info("schedule %d deleted", row.id)
+
+
+def describe(row: ScheduleRow) -> str:
+    plan = f"plan {row.plan_id}" if row.plan_id is not None else row.scenario
+    timing = f"every {row.interval_s} s" if row.interval_s is not None else f"cron {row.cron!r}"
+    return f"{plan} {timing}, {'active' if row.active else 'inactive'}"
+
+
+def list_schedules(session: Session, limit: int, offset: int = 0, scope: str | None = None) -> list[ScheduleRow]:
+    """``scope``'s schedules (all for None), newest first."""
+    q = select(ScheduleRow)
+    if scope is not None:
+        q = q.where(ScheduleRow.owner == scope)
+    return list(session.execute(q.order_by(ScheduleRow.id.desc()).limit(limit).offset(offset)).scalars())
+
+
+def runs(
+    session: Session, schedule_id: int, limit: int, offset: int = 0
+) -> list[tuple[SimulationRow, dict[str, Any] | None]]:
+    """A schedule's runs, newest slot first, each with its verdict (None until it has one)."""
+    rows = session.execute(
+        select(SimulationRow, ResultRow.verdict)
+        .outerjoin(ResultRow, ResultRow.simulation_id == SimulationRow.id)
+        .where(SimulationRow.schedule_id == schedule_id)
+        .order_by(SimulationRow.slot_at.desc(), SimulationRow.id.desc())
+        .limit(limit)
+        .offset(offset)
+    ).all()
+    return [(r, v) for r, v in rows]
+
+
+def latest_run(session: Session, schedule_id: int) -> SimulationRow:
+    """The schedule's newest finished run (succeeded or failed); NotFound when none has finished."""
+    row = session.execute(
+        select(SimulationRow)
+        .where(SimulationRow.schedule_id == schedule_id, SimulationRow.status.in_(FINISHED))
+        .order_by(SimulationRow.slot_at.desc(), SimulationRow.id.desc())
+        .limit(1)
+    ).scalar_one_or_none()
+    if row is None:
+        raise NotFound(f"schedule {schedule_id} has no finished run yet")
+    return row
+
+
+def deliveries(session: Session, schedule_id: int, limit: int, offset: int = 0) -> list[DeliveryRow]:
+    """A schedule's webhook deliveries, newest first."""
+    return list(
+        session.execute(
+            select(DeliveryRow)
+            .where(DeliveryRow.schedule_id == schedule_id)
+            .order_by(DeliveryRow.id.desc())
+            .limit(limit)
+            .offset(offset)
+        ).scalars()
+    )
+
+
+# --------------------------------------------------------------------------
+# Firing
+# --------------------------------------------------------------------------
+
+
+def resolve_sounding(session: Session, row: ScheduleRow) -> int | None:
+    """The sounding a run of ``row`` flies through, now: the owner's newest
+    (by observation time, then id; of one station for latest_for_station),
+    the one named, or None (the plan's atmosphere). NotFound when there is none."""
+    choice = row.sounding
+    if choice is None:
+        return None
+    if isinstance(choice, dict) and "id" in choice:
+        return int(svc.get(session, SoundingRow, choice["id"]).id)
+    q = select(SoundingRow.id).where(SoundingRow.owner == row.owner)
+    what = "stored sounding"
+    if isinstance(choice, dict) and "latest_for_station" in choice:
+        q = q.where(SoundingRow.station == choice["latest_for_station"])
+        what += f" of station {choice['latest_for_station']!r}"
+    found = session.execute(
+        q.order_by(SoundingRow.observed_at.desc().nulls_last(), SoundingRow.id.desc()).limit(1)
+    ).scalar_one_or_none()
+    if found is None:
+        raise NotFound(f"no {what} to fly through (none of the schedule's owner)", field="sounding")
+    return int(found)
+
+
+def _run(session: Session, row: ScheduleRow, slot: datetime, now: datetime) -> tuple[dict[str, Any], tuple, bool]:
+    """(the run's column values, its chunks, whether it failed already) for ``row``'s ``slot``."""
+    launch = slot + timedelta(seconds=row.launch_offset_s)
+    try:
+        sub = svc.prepare(
+            session,
+            plan_id=row.plan_id,
+            scenario=row.scenario,
+            sounding_id=resolve_sounding(session, row),
+            thermal=row.thermal,
+            ensemble=None if row.ensemble is None else EnsembleSpec.model_validate(row.ensemble),
+            overrides=_overrides(_fields_of(row), launch),
+            owner=row.owner,
+            scope=None,  # the plan and sounding were checked against the caller's key when they were named
+        )
+        assert isinstance(sub, svc.Submission)  # no Idempotency-Key: never an existing job
+        return svc._row_values(sub), sub.chunks, False
+    except StratoplanError as exc:
+        reason, code = f"schedule {row.id}: {exc}", error_info(exc).code
+    except Exception as exc:  # a bug: fail this run with its reason, never the worker
+        log.exception("schedule %d: preparing its run failed", row.id)
+        reason, code = f"internal error ({type(exc).__name__}) preparing schedule {row.id}'s run", INTERNAL_ERROR
+    failed = {
+        "owner": row.owner,
+        "plan": {"name": row.scenario or f"plan {row.plan_id}"},
+        "sounding_id": None,
+        "thermal": True if row.thermal is None else row.thermal,
+        "idempotency_key": None,
+        "status": "failed",
+        "kind": "flight" if row.ensemble is None else "ensemble",
+        "spec": None,
+        "created_at": now,
+        "finished_at": now,
+        "attempts": 0,
+        "progress": 0.0,
+        "error": reason,
+        "error_code": code,
+    }
+    return failed, (), True
+
+
+def fire_one(session: Session, schedule_id: int, version: int, now: datetime) -> int | None:
+    """Fire the due slot of one schedule (read at ``version``); the run's id,
+    or None when another worker fired it or it changed meanwhile."""
+    row = session.get(ScheduleRow, schedule_id, populate_existing=True)
+    due = aware(row.next_run_at) if row is not None else None
+    if row is None or row.version != version or not row.active or due is None or due > now:
+        session.rollback()
+        return None
+    slot, nxt = step(row.interval_s, row.cron, due, now)
+    run, chunks, failed = _run(session, row, slot, now)
+    session.rollback()  # end the reads: the claim starts a write transaction of its own
+    try:
+        run_id = store.fire(session, schedule_id, version, now, slot, nxt, run, chunks)
+    except IntegrityError:  # the slot's run exists (the unique index): fired already
+        session.rollback()
+        return None
+    if run_id is None:
+        return None
+    missed = int((now - due).total_seconds() // row.interval_s) if row.interval_s else 0
+    log.info(
+        "schedule %d fired slot %s as simulation %d%s%s",
+        schedule_id,
+        slot.isoformat(),
+        run_id,
+        " (failed: " + str(run["error"]) + ")" if failed else "",
+        f" ({missed} missed slot(s) skipped)" if missed else "",
+    )
+    if failed:
+        webhooks.record_finished(session, run_id)
+    return run_id
+
+
+def fire_due(session: Session, now: datetime | None = None, limit: int = 20) -> list[int]:
+    """Fire every schedule due at ``now`` (at most ``limit``); the runs' ids."""
+    now = now or _now()
+    fired = []
+    for schedule_id, version in store.due_schedules(session, now, limit):
+        run_id = fire_one(session, schedule_id, version, now)
+        if run_id is not None:
+            fired.append(run_id)
+    return fired

@@ -1,0 +1,286 @@
+"""Schedules fire each slot once, however many workers race for it; missed
+slots fire once; webhook deliveries are claimed, signed and retried; the
+sounding drop folder stores each file once. On SQLite and PostgreSQL."""
+
+import hashlib
+import hmac
+import http.server
+import json
+import os
+import threading
+import time
+from datetime import UTC, datetime, timedelta
+
+import pytest
+from sqlalchemy import func, select
+
+from app.schemas.plan import LaunchPlan
+from app.schemas.schedule import ScheduleCreate, ScheduleUpdate
+from app.service import ingest, jobs, webhooks
+from app.service import predictions as svc
+from app.service import schedules as sch
+from app.store import schedules as store
+from app.store.models import DeliveryRow, IngestedFileRow, PlanRow, ScheduleRow, SimulationRow, SoundingRow
+from tests.conftest import SOUNDINGS
+
+T0 = datetime(2026, 6, 1, 11, 0, 0, tzinfo=UTC)
+SCENARIO = "weather-balloon-totex-1200"
+
+
+def _create(factory, now=T0, **fields):
+    body = ScheduleCreate.model_validate({"scenario": SCENARIO, "thermal": False, **fields})
+    with factory() as s:
+        return sch.create(s, body, owner="ops", scope="ops", now=now)
+
+
+def _runs(factory, schedule_id):
+    with factory() as s:
+        rows = s.execute(
+            select(SimulationRow).where(SimulationRow.schedule_id == schedule_id).order_by(SimulationRow.slot_at)
+        ).scalars()
+        return [(store.aware(r.slot_at), r.status, r.error, r.plan) for r in rows]
+
+
+def test_racing_workers_fire_each_slot_exactly_once(factory):
+    row = _create(factory, interval_s=10)
+    rounds, n_threads = 6, 4
+    fired: list[int] = []
+    lock = threading.Lock()
+    for k in range(rounds):
+        now = T0 + timedelta(seconds=10 * k + 1)
+        barrier = threading.Barrier(n_threads)
+
+        def worker(now=now, barrier=barrier):
+            with factory() as s:
+                barrier.wait()
+                ids = sch.fire_due(s, now)
+            with lock:
+                fired.extend(ids)
+
+        threads = [threading.Thread(target=worker) for _ in range(n_threads)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    runs = _runs(factory, row.id)
+    assert [r[0] for r in runs] == [T0 + timedelta(seconds=10 * k) for k in range(rounds)]
+    assert len(fired) == rounds == len(set(fired))
+    assert all(status == "queued" for _, status, _, _ in runs)
+    # Each run launches at its slot (offset 0) with the schedule's plan.
+    assert runs[2][3]["launch_time_utc"].startswith("2026-06-01T11:00:20")
+
+
+def test_missed_slots_fire_once_for_the_latest_slot(factory):
+    row = _create(factory, interval_s=10, launch_offset_s=3600)
+    later = T0 + timedelta(seconds=95)  # nine slots missed while no worker ran
+    with factory() as s:
+        assert len(sch.fire_due(s, later)) == 1
+        assert sch.fire_due(s, later + timedelta(seconds=4)) == []  # next slot is T0+100
+        again = s.get(ScheduleRow, row.id, populate_existing=True)
+        assert store.aware(again.next_run_at) == T0 + timedelta(seconds=100)
+        assert len(sch.fire_due(s, T0 + timedelta(seconds=100))) == 1
+    (slot1, _, _, plan1), (slot2, _, _, _) = _runs(factory, row.id)
+    assert slot1 == T0 + timedelta(seconds=90) and slot2 == T0 + timedelta(seconds=100)
+    assert plan1["launch_time_utc"].startswith("2026-06-01T12:01:30")  # slot + 1 h
+
+
+def test_cron_slots_and_a_paused_schedule(factory):
+    row = _create(factory, cron="*/15 * * * *")
+    assert store.aware(row.next_run_at) == T0 + timedelta(minutes=15)
+    with factory() as s:
+        assert sch.fire_due(s, T0 + timedelta(minutes=14)) == []
+        assert len(sch.fire_due(s, T0 + timedelta(minutes=47))) == 1  # slots 15, 30, 45: fires 45 once
+        r = s.get(ScheduleRow, row.id)
+        assert store.aware(r.next_run_at) == T0 + timedelta(minutes=60)
+        sch.update(s, r, ScheduleUpdate(active=False), scope="ops", now=T0 + timedelta(minutes=50))
+        assert r.next_run_at is None and sch.fire_due(s, T0 + timedelta(hours=3)) == []
+        sch.update(s, r, ScheduleUpdate(interval_s=600), scope="ops", now=T0 + timedelta(hours=4))
+        assert r.cron is None and r.active is False  # re-timed, still paused
+        sch.update(s, r, ScheduleUpdate(active=True), scope="ops", now=T0 + timedelta(hours=4))
+        assert store.aware(r.next_run_at) == T0 + timedelta(hours=4)
+    assert [x[0] for x in _runs(factory, row.id)] == [T0 + timedelta(minutes=45)]
+
+
+def test_a_gone_plan_or_missing_sounding_records_a_failed_run(factory):
+    with factory() as s:
+        plan = svc.create_plan(s, LaunchPlan.model_validate(svc.json.loads(svc.bundled_plan_json(SCENARIO))), "ops")
+        plan_id = plan.id
+    by_plan = _create(factory, interval_s=60, scenario=None, plan_id=plan_id)
+    by_station = _create(factory, interval_s=60, sounding={"latest_for_station": "NOWHERE"})
+    with factory() as s:
+        s.delete(s.get(PlanRow, plan_id))
+        s.commit()
+        assert len(sch.fire_due(s, T0 + timedelta(seconds=1))) == 2
+    ((_, status, error, _),) = _runs(factory, by_plan.id)
+    assert status == "failed" and "plan" in error and "not found" in error
+    ((_, status, error, _),) = _runs(factory, by_station.id)
+    assert status == "failed" and "no stored sounding of station 'NOWHERE'" in error
+
+
+@pytest.mark.skipif(not SOUNDINGS.is_dir(), reason="shared validation data not found")
+def test_latest_sounding_is_the_owners_newest_by_observation_time(factory):
+    with factory() as s:
+        older = svc.store_sounding(s, (SOUNDINGS / "sp.sounding").read_bytes(), owner="ops")
+        newer = svc.store_sounding(s, (SOUNDINGS / "oun_uwyo.html").read_bytes(), owner="ops")
+        svc.store_sounding(s, (SOUNDINGS / "sp.sounding").read_bytes(), owner="someone-else")
+        if store.aware(older.observed_at) > store.aware(newer.observed_at):
+            older, newer = newer, older
+        row = _create(factory, interval_s=60, sounding="latest")
+        station = _create(factory, interval_s=60, sounding={"latest_for_station": older.station})
+        assert sch.resolve_sounding(s, s.get(ScheduleRow, row.id)) == newer.id
+        assert sch.resolve_sounding(s, s.get(ScheduleRow, station.id)) == older.id
+
+
+class _Receiver:
+    """A local webhook receiver answering each POST with the next status."""
+
+    def __init__(self, statuses):
+        self.statuses, self.got = list(statuses), []
+        outer = self
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_POST(self):
+                body = self.rfile.read(int(self.headers["Content-Length"]))
+                outer.got.append((dict(self.headers), body))
+                self.send_response(outer.statuses.pop(0) if outer.statuses else 200)
+                self.end_headers()
+
+            def log_message(self, *args):
+                pass
+
+        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.server.server_port}/hook"
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+
+    def close(self):
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_a_finished_run_is_notified_signed_and_retried(factory):
+    rx = _Receiver([500, 200])
+    try:
+        row = _create(factory, interval_s=60, webhook_url=rx.url)
+        with factory() as s:
+            (run_id,) = sch.fire_due(s, T0)
+        assert jobs.work_one(factory, "w1", 60, 3) == run_id  # the worker that finishes it records the notice
+        with factory() as s:
+            (d,) = s.execute(select(DeliveryRow)).scalars()
+            assert d.state == "pending" and d.simulation_id == run_id
+            t = datetime.now(UTC)
+            assert webhooks.deliver_one(s, "s3cret", 5, 5, now=t) is not None  # 500: again in 10 s
+            d = s.get(DeliveryRow, d.id, populate_existing=True)
+            assert d.state == "pending" and d.attempts == 1 and d.last_status == 500
+            assert store.aware(d.next_attempt_at) == t + timedelta(seconds=10)
+            assert webhooks.deliver_one(s, "s3cret", 5, 5, now=t + timedelta(seconds=5)) is None  # not due
+            assert webhooks.deliver_one(s, "s3cret", 5, 5, now=t + timedelta(seconds=11)) is not None
+            d = s.get(DeliveryRow, d.id, populate_existing=True)
+            assert d.state == "delivered" and d.attempts == 2 and [e["status"] for e in d.log] == [500, 200]
+            assert d.signed and all(e["signed"] for e in d.log)
+        assert len(rx.got) == 2
+        headers, body = rx.got[1]
+        expected = "sha256=" + hmac.new(b"s3cret", body, hashlib.sha256).hexdigest()
+        assert headers["X-Stratoplan-Signature"] == expected and headers["X-Stratoplan-Delivery"] == str(d.id)
+        notice = json.loads(body)
+        assert notice["simulation_id"] == run_id and notice["schedule_id"] == row.id
+        assert notice["status"] == "succeeded" and notice["verdict"] == "GO"
+        assert notice["metrics"]["burst_altitude_m"] > 20_000 and notice["metrics"]["payload_landing_latitude_deg"]
+        assert rx.got[0][1] == body  # every attempt sends the same bytes
+    finally:
+        rx.close()
+
+
+def test_unsigned_failed_deliveries_give_up_after_the_attempts(factory):
+    row = _create(factory, interval_s=60, webhook_url="http://127.0.0.1:9/nothing-listens")
+    with factory() as s:
+        (run_id,) = sch.fire_due(s, T0)
+        s.execute(
+            SimulationRow.__table__.update()
+            .where(SimulationRow.id == run_id)
+            .values(status="cancelled", finished_at=datetime.now(UTC))
+        )
+        s.commit()
+        assert webhooks.sweep(s) == 1 and webhooks.sweep(s) == 0  # the sweep finds a cancelled run's notice
+        t = datetime.now(UTC)
+        for attempt in (1, 2, 3):
+            assert webhooks.deliver_one(s, "", 1, 3, now=t) is not None
+            t += timedelta(seconds=webhooks.retry_delay_s(attempt) + 1)
+        assert webhooks.deliver_one(s, "", 1, 3, now=t) is None
+        (d,) = s.execute(select(DeliveryRow).where(DeliveryRow.schedule_id == row.id)).scalars()
+        assert d.state == "failed" and d.attempts == 3 and not d.signed and d.last_status is None
+        assert all(e["error"] and e["signed"] is False for e in d.log)
+
+
+def test_notify_verdict_change_skips_a_repeated_verdict(factory):
+    row = _create(factory, interval_s=60, webhook_url="http://127.0.0.1:9/x", notify="verdict_change")
+    states = []
+    for k in range(2):
+        with factory() as s:
+            (run_id,) = sch.fire_due(s, T0 + timedelta(seconds=60 * k))
+        jobs.work_one(factory, "w1", 60, 3)
+        with factory() as s:
+            states.append(s.execute(select(DeliveryRow.state).where(DeliveryRow.simulation_id == run_id)).scalar_one())
+    assert states == ["pending", "skipped"]  # GO, then GO again
+    with factory() as s:
+        assert [r.id for r in sch.deliveries(s, row.id, 10)] and sch.latest_run(s, row.id).status == "succeeded"
+
+
+def test_deleting_a_schedule_keeps_its_runs_as_simulations(factory):
+    row = _create(factory, interval_s=60, webhook_url="http://127.0.0.1:9/x")
+    with factory() as s:
+        (run_id,) = sch.fire_due(s, T0)
+        sch.delete(s, s.get(ScheduleRow, row.id))
+        assert s.get(ScheduleRow, row.id) is None
+        assert s.get(SimulationRow, run_id, populate_existing=True).schedule_id is None
+
+
+@pytest.mark.skipif(not SOUNDINGS.is_dir(), reason="shared validation data not found")
+def test_the_drop_folder_stores_each_file_once(factory, tmp_path):
+    folder = tmp_path / "drop"
+    folder.mkdir()
+    (folder / "sp.sounding").write_bytes((SOUNDINGS / "sp.sounding").read_bytes())
+    (folder / "junk.txt").write_bytes(b"\x00\x01 not a sounding")
+    (folder / ".partial").write_bytes(b"ignored")
+    old = time.time() - 60
+    for p in folder.iterdir():
+        os.utime(p, (old, old))
+    results = []
+    barrier = threading.Barrier(2)
+
+    def scan():
+        with factory() as s:
+            barrier.wait()
+            results.append(ingest.scan(s, folder, owner="ops"))
+
+    threads = [threading.Thread(target=scan) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    done = sorted((i.name, i.sounding_id is not None, bool(i.error)) for r in results for i in r)
+    assert done == [("junk.txt", False, True), ("sp.sounding", True, False)]
+    with factory() as s:
+        assert s.execute(select(func.count()).select_from(SoundingRow)).scalar_one() == 1
+        assert s.execute(select(SoundingRow.owner)).scalar_one() == "ops"
+        assert ingest.scan(s, folder, owner="ops") == []  # known files are not read again
+        (folder / "junk.txt").write_bytes((SOUNDINGS / "sp.sounding").read_bytes())  # replaced: read again
+        os.utime(folder / "junk.txt", (old + 1, old + 1))
+        (again,) = ingest.scan(s, folder, owner="ops")
+        assert again.name == "junk.txt" and again.error is None
+        assert s.execute(select(func.count()).select_from(IngestedFileRow)).scalar_one() == 3
+
+
+def test_an_ensemble_schedule_runs_chunks_and_notifies_once_settled(factory):
+    row = _create(factory, interval_s=60, ensemble={"members": 6, "seed": 3}, webhook_url="http://127.0.0.1:9/x")
+    with factory() as s:
+        (run_id,) = sch.fire_due(s, T0)
+        chunks = s.execute(select(SimulationRow).where(SimulationRow.parent_id == run_id)).scalars().all()
+        assert chunks and all(c.schedule_id is None and c.kind == "chunk" for c in chunks)
+    while jobs.work_one(factory, "w1", 60, 3) is not None:
+        pass
+    with factory() as s:
+        run = s.get(SimulationRow, run_id)
+        assert run.kind == "ensemble" and run.status == "succeeded" and run.schedule_id == row.id
+        (d,) = s.execute(select(DeliveryRow)).scalars()
+        notice = json.loads(d.body)
+        assert d.simulation_id == run_id and notice["verdict"] in ("GO", "NO-GO") and notice["status"] == "succeeded"
