@@ -121,6 +121,23 @@ class Settings(BaseSettings):
     log_format : str
         ``text`` (one readable line per event) or ``json`` (one JSON object
         per line).
+    webhook_secret : str
+        The key of the HMAC-SHA256 signature of schedule webhooks
+        (``X-Stratoplan-Signature: sha256=<hex>``); empty: sent unsigned,
+        and each delivery record says so.
+    webhook_timeout_s : float
+        How long one webhook attempt waits for the receiver [s].
+    webhook_max_attempts : int
+        Attempts of one webhook before it is given up (retried after 10 s,
+        30 s, 90 s, ... each three times the last).
+    sounding_dir : str
+        A drop folder the workers read new sounding files from (every
+        ``sounding_dir_scan_s``); empty: none.
+    sounding_dir_owner : str
+        The owner the drop folder's soundings are stored as: a key's name of
+        ``api_keys`` (empty: no key's, seen by admin keys and without keys).
+    sounding_dir_scan_s : float
+        How often a worker looks for new files in ``sounding_dir`` [s].
     """
 
     model_config = SettingsConfigDict(env_prefix="STRATOPLAN_")
@@ -141,6 +158,12 @@ class Settings(BaseSettings):
     sqlite_busy_timeout_s: float = Field(30.0, gt=0.0, le=3600.0)
     log_level: str = "INFO"
     log_format: str = "text"
+    webhook_secret: str = ""
+    webhook_timeout_s: float = Field(5.0, gt=0.0, le=60.0)
+    webhook_max_attempts: int = Field(5, ge=1, le=20)
+    sounding_dir: str = ""
+    sounding_dir_owner: str = Field("", pattern=r"^([A-Za-z0-9_.-]{1,64})?$")
+    sounding_dir_scan_s: float = Field(30.0, gt=0.0, le=86_400.0)
 
     @field_validator("log_level")
     @classmethod

@@ -1,5 +1,7 @@
 """``python -m app.worker``: claim jobs with a lease and run them until SIGTERM.
 
+Beside the job loop, a second thread fires due schedules, sends webhook
+notices and reads the sounding drop folder (app.worker.housekeeping).
 SIGTERM or Ctrl-C lets the current job finish, then the worker exits. A
 database error (the database away, or locked) is logged and the worker tries
 again after a pause; with ``--once`` it exits with status 1 instead.
@@ -26,6 +28,7 @@ from app.store import queue
 from app.store.db import make_engine, make_sessionmaker
 from app.store.migrate import NotMigrated, require_current
 from app.store.retention import prune
+from app.worker.housekeeping import Housekeeper
 
 log = get_logger("worker")
 
@@ -71,6 +74,14 @@ def main(argv=None) -> int:
         settings.lease_s,
         settings.max_attempts,
     )
+    housekeeper = Housekeeper(factory, settings)
+    if args.once:  # one round, then the queue it may have added to
+        try:
+            housekeeper.round()
+        except SQLAlchemyError:
+            log.exception("database error in the schedules' round")
+    else:
+        housekeeper.start()
     status, pause = 0, _RETRY_S
     retention = timedelta(days=settings.retention_days) if settings.retention_days else None
     next_prune = time.monotonic() + random.uniform(0.0, 60.0)
@@ -107,6 +118,7 @@ def main(argv=None) -> int:
         log.exception("worker %s stopped by an unexpected error", worker_id)
         return 1
     finally:
+        housekeeper.stop()
         engine.dispose()
     if stopping["signal"]:
         log.info("worker %s stopped on %s", worker_id, stopping["signal"])

@@ -1,0 +1,88 @@
+"""A worker's second thread: fire due schedules, send webhook notices, read
+the sounding drop folder. Beside the job loop, so a long job delays none of
+them; every worker runs one, and the claims (app.store.schedules and the
+ingested_files key) keep them from doing anything twice.
+
+A database error is logged and the thread tries again after a pause that
+doubles up to 30 s, jittered, as the job loop does; any other error is
+logged and the next round goes on.
+"""
+
+from __future__ import annotations
+
+import random
+import threading
+import time
+from datetime import UTC, datetime
+
+from sqlalchemy.exc import SQLAlchemyError
+
+from app.logs import get_logger
+from app.service import ingest, schedules, webhooks
+from app.settings import Settings
+
+log = get_logger("worker.housekeeping")
+
+#: Between two rounds [s].
+ROUND_S = 1.0
+#: Between two sweeps for finished runs without their notice [s].
+SWEEP_S = 30.0
+#: Webhook attempts per round, at most.
+DELIVERIES_PER_ROUND = 10
+# Pause after a database error (jittered down to half), doubled on each one in a row up to the cap [s].
+_RETRY_S, _RETRY_MAX_S = 1.0, 30.0
+
+
+class Housekeeper:
+    """Runs :meth:`round` every ``ROUND_S`` in a daemon thread until :meth:`stop`."""
+
+    def __init__(self, factory, settings: Settings, round_s: float = ROUND_S):
+        self.factory = factory
+        self.settings = settings
+        self.round_s = round_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="housekeeping", daemon=True)
+        self._next_sweep = time.monotonic()
+        self._next_scan = time.monotonic()
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 30.0) -> None:
+        self._stop.set()
+        if self._thread.ident is not None:  # started
+            self._thread.join(timeout_s)
+
+    def _loop(self) -> None:
+        pause, wait = _RETRY_S, 0.0
+        while not self._stop.wait(wait):
+            try:
+                self.round()
+            except SQLAlchemyError:
+                wait = pause * random.uniform(0.5, 1.0)
+                log.exception("database error; trying again in %.1f s", wait)
+                pause = min(2 * pause, _RETRY_MAX_S)
+                continue
+            except Exception:  # a bug: log it, keep the worker and its next round
+                log.exception("housekeeping round failed")
+            pause, wait = _RETRY_S, self.round_s
+
+    def round(self) -> None:
+        """One round: schedules, deliveries, and (when due) the sweep and the drop folder."""
+        s = self.settings
+        with self.factory() as session:
+            schedules.fire_due(session, datetime.now(UTC))
+            now = time.monotonic()
+            if now >= self._next_sweep:
+                webhooks.sweep(session)
+                self._next_sweep = now + SWEEP_S
+            for _ in range(DELIVERIES_PER_ROUND):
+                if (
+                    self._stop.is_set()
+                    or webhooks.deliver_one(session, s.webhook_secret, s.webhook_timeout_s, s.webhook_max_attempts)
+                    is None
+                ):
+                    break
+            if s.sounding_dir and time.monotonic() >= self._next_scan:
+                ingest.scan(session, s.sounding_dir, s.sounding_dir_owner)
+                self._next_scan = time.monotonic() + s.sounding_dir_scan_s
