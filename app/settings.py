@@ -138,6 +138,11 @@ class Settings(BaseSettings):
         ``api_keys`` (empty: no key's, seen by admin keys and without keys).
     sounding_dir_scan_s : float
         How often a worker looks for new files in ``sounding_dir`` [s].
+    sounding_url_template : str
+        Where a station's sounding is fetched from just before a schedule
+        that flies that station's latest fires: an http(s) URL with
+        ``{station}`` and optionally ``{time}`` (the 00 or 12 UTC before the
+        slot; ``{time:%Y%m%d%H}``); empty: none is fetched.
     """
 
     model_config = SettingsConfigDict(env_prefix="STRATOPLAN_")
@@ -164,6 +169,7 @@ class Settings(BaseSettings):
     sounding_dir: str = ""
     sounding_dir_owner: str = Field("", pattern=r"^([A-Za-z0-9_.-]{1,64})?$")
     sounding_dir_scan_s: float = Field(30.0, gt=0.0, le=86_400.0)
+    sounding_url_template: str = Field("", pattern=r"^(https?://\S*\{station\}\S*)?$")
 
     @field_validator("log_level")
     @classmethod

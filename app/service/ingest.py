@@ -10,13 +10,20 @@ stores the sounding. A file that cannot be read is recorded with the reason
 and logged, and not tried again until it changes. Hidden files (``.name``),
 files modified in the last few seconds (still being written) and
 subfolders are passed over.
+
+With ``STRATOPLAN_SOUNDING_URL_TEMPLATE`` set, a schedule that flies the
+latest sounding of a station has it fetched from that URL just before each
+run fires (:func:`fetch_station`).
 """
 
 from __future__ import annotations
 
 import time
+import urllib.error
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
+from urllib.parse import quote, urlsplit
 
 from sqlalchemy import select, tuple_
 from sqlalchemy.exc import IntegrityError
@@ -25,8 +32,10 @@ from sqlalchemy.orm import Session
 from app.errors import SoundingError
 from app.logs import get_logger
 from app.service import predictions as svc
+from app.service import webhooks
+from app.soundings import read_sounding
 from app.store.db import write_lock
-from app.store.models import IngestedFileRow
+from app.store.models import IngestedFileRow, SoundingRow
 
 log = get_logger(__name__)
 
@@ -113,3 +122,65 @@ def ingest_file(session: Session, path: Path, size: int, mtime_ns: int, owner: s
     else:
         log.info("sounding folder: %s stored as sounding %d", path.name, record.sounding_id)
     return Ingested(path.name, record.sounding_id, error)
+
+
+# --------------------------------------------------------------------------
+# Fetching a station's sounding (STRATOPLAN_SOUNDING_URL_TEMPLATE)
+# --------------------------------------------------------------------------
+
+#: Radiosondes go up at these hours (UTC); ``{time}`` is the latest of them at or before the slot.
+SYNOPTIC_HOURS = (0, 12)
+
+
+def synoptic_time(t: datetime) -> datetime:
+    """The latest 00 or 12 UTC at or before ``t``."""
+    t = t.astimezone(UTC)
+    hour = max(h for h in SYNOPTIC_HOURS if h <= t.hour)
+    return t.replace(hour=hour, minute=0, second=0, microsecond=0)
+
+
+def sounding_url(template: str, station: str, slot: datetime) -> str:
+    """The template with ``{station}`` (URL-quoted) and ``{time}`` (a UTC
+    datetime: ``{time:%Y%m%d%H}`` formats it) filled in."""
+    return template.format(station=quote(station, safe=""), time=synoptic_time(slot))
+
+
+def fetch_station(
+    session: Session, station: str, slot: datetime, owner: str, *, template: str, timeout_s: float = 10.0
+) -> int | None:
+    """Fetch the station's sounding for ``slot`` and store it as ``owner``'s,
+    unless one of the same station and observation time is stored already.
+    The stored (or already stored) sounding's id; None when the fetch or the
+    file failed (logged: the run then flies the newest one stored)."""
+    url = sounding_url(template, station, slot)
+    if urlsplit(url).scheme not in ("http", "https"):
+        log.warning("sounding URL %s is not http(s); not fetched", url)
+        return None
+    try:
+        with webhooks.HTTP_OPENER.open(url, timeout=timeout_s) as answer:
+            data = answer.read(MAX_FILE_BYTES + 1)
+    except (urllib.error.URLError, OSError, ValueError) as exc:
+        log.warning("sounding of %s: fetching %s failed: %s", station, url, exc)
+        return None
+    if len(data) > MAX_FILE_BYTES:
+        log.warning("sounding of %s: %s is over %d bytes; not stored", station, url, MAX_FILE_BYTES)
+        return None
+    try:
+        parsed = read_sounding(data, None, url)
+    except SoundingError as exc:
+        log.warning("sounding of %s: %s", station, exc)
+        return None
+    existing = session.execute(
+        select(SoundingRow.id).where(
+            SoundingRow.owner == owner,
+            SoundingRow.station == parsed.station,
+            SoundingRow.observed_at == parsed.observed_at,
+        )
+    ).scalar_one_or_none()
+    session.rollback()
+    if existing is not None:
+        return int(existing)
+    with write_lock(session):
+        row = svc.store_sounding(session, data, None, url, owner)
+    log.info("sounding of %s: %s stored as sounding %d", station, url, row.id)
+    return int(row.id)

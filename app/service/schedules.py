@@ -15,6 +15,7 @@ reason, and notified like any other.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -332,15 +333,26 @@ def _run(session: Session, row: ScheduleRow, slot: datetime, now: datetime) -> t
     return failed, (), True
 
 
-def fire_one(session: Session, schedule_id: int, version: int, now: datetime) -> int | None:
+#: ``fetch(session, station, slot, owner)``: store the station's sounding for the slot, before it resolves.
+Fetch = Callable[[Session, str, datetime, str], object]
+
+
+def fire_one(session: Session, schedule_id: int, version: int, now: datetime, fetch: Fetch | None = None) -> int | None:
     """Fire the due slot of one schedule (read at ``version``); the run's id,
-    or None when another worker fired it or it changed meanwhile."""
+    or None when another worker fired it or it changed meanwhile. ``fetch``
+    is called first for a schedule that flies a station's latest sounding."""
     row = session.get(ScheduleRow, schedule_id, populate_existing=True)
     due = aware(row.next_run_at) if row is not None else None
     if row is None or row.version != version or not row.active or due is None or due > now:
         session.rollback()
         return None
     slot, nxt = step(row.interval_s, row.cron, due, now)
+    if fetch is not None and isinstance(row.sounding, dict) and "latest_for_station" in row.sounding:
+        try:
+            fetch(session, row.sounding["latest_for_station"], slot, row.owner)
+        except Exception:  # the run flies the newest sounding stored, or fails saying there is none
+            session.rollback()
+            log.exception("schedule %d: fetching its sounding failed", schedule_id)
     run, chunks, failed = _run(session, row, slot, now)
     session.rollback()  # end the reads: the claim starts a write transaction of its own
     try:
@@ -364,12 +376,12 @@ def fire_one(session: Session, schedule_id: int, version: int, now: datetime) ->
     return run_id
 
 
-def fire_due(session: Session, now: datetime | None = None, limit: int = 20) -> list[int]:
+def fire_due(session: Session, now: datetime | None = None, limit: int = 20, fetch: Fetch | None = None) -> list[int]:
     """Fire every schedule due at ``now`` (at most ``limit``); the runs' ids."""
     now = now or _now()
     fired = []
     for schedule_id, version in store.due_schedules(session, now, limit):
-        run_id = fire_one(session, schedule_id, version, now)
+        run_id = fire_one(session, schedule_id, version, now, fetch)
         if run_id is not None:
             fired.append(run_id)
     return fired

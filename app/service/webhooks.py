@@ -220,7 +220,8 @@ class _HttpRedirectsOnly(urllib.request.HTTPRedirectHandler):
         return super().redirect_request(req, fp, code, msg, headers, newurl)
 
 
-_OPENER = urllib.request.build_opener(_HttpRedirectsOnly)
+#: An opener that follows redirects to http(s) URLs only (the sounding fetch uses it too).
+HTTP_OPENER = urllib.request.build_opener(_HttpRedirectsOnly)
 
 
 def post(url: str, body: bytes, headers: dict[str, str], timeout_s: float) -> tuple[int | None, str | None]:
@@ -229,7 +230,7 @@ def post(url: str, body: bytes, headers: dict[str, str], timeout_s: float) -> tu
         return None, "not an http(s) URL"
     request = urllib.request.Request(url, data=body, headers=headers, method="POST")
     try:
-        with _OPENER.open(request, timeout=timeout_s) as answer:
+        with HTTP_OPENER.open(request, timeout=timeout_s) as answer:
             status = int(answer.status)
             answer.read(65_536)
     except urllib.error.HTTPError as exc:

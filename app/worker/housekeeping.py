@@ -10,6 +10,7 @@ logged and the next round goes on.
 
 from __future__ import annotations
 
+import functools
 import random
 import threading
 import time
@@ -44,6 +45,8 @@ class Housekeeper:
         self._thread = threading.Thread(target=self._loop, name="housekeeping", daemon=True)
         self._next_sweep = time.monotonic()
         self._next_scan = time.monotonic()
+        template = settings.sounding_url_template
+        self.fetch = functools.partial(ingest.fetch_station, template=template) if template else None
 
     def start(self) -> None:
         self._thread.start()
@@ -71,7 +74,7 @@ class Housekeeper:
         """One round: schedules, deliveries, and (when due) the sweep and the drop folder."""
         s = self.settings
         with self.factory() as session:
-            schedules.fire_due(session, datetime.now(UTC))
+            schedules.fire_due(session, datetime.now(UTC), fetch=self.fetch)
             now = time.monotonic()
             if now >= self._next_sweep:
                 webhooks.sweep(session)

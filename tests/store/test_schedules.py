@@ -284,3 +284,38 @@ def test_an_ensemble_schedule_runs_chunks_and_notifies_once_settled(factory):
         (d,) = s.execute(select(DeliveryRow)).scalars()
         notice = json.loads(d.body)
         assert d.simulation_id == run_id and notice["verdict"] in ("GO", "NO-GO") and notice["status"] == "succeeded"
+
+
+@pytest.mark.skipif(not SOUNDINGS.is_dir(), reason="shared validation data not found")
+def test_a_stations_sounding_is_fetched_before_its_schedule_fires(factory, tmp_path):
+    import functools
+
+    served = tmp_path / "served" / "2018122212"
+    served.mkdir(parents=True)
+    (served / "OUN.html").write_bytes((SOUNDINGS / "oun_uwyo.html").read_bytes())
+    handler = functools.partial(_Quiet, directory=str(tmp_path / "served"))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    template = f"http://127.0.0.1:{server.server_port}/{{time:%Y%m%d%H}}/{{station}}.html"
+    fetch = functools.partial(ingest.fetch_station, template=template)
+    slot = datetime(2018, 12, 22, 13, 0, tzinfo=UTC)  # {time}: 2018122212
+    try:
+        oun = _create(factory, now=slot, interval_s=3600, sounding={"latest_for_station": "OUN"})
+        gone = _create(factory, now=slot, interval_s=3600, sounding={"latest_for_station": "XYZ"})  # a 404
+        with factory() as s:
+            assert len(sch.fire_due(s, slot, fetch=fetch)) == 2
+            assert len(sch.fire_due(s, slot + timedelta(hours=1), fetch=fetch)) == 2  # the same file again
+            stored = s.execute(select(SoundingRow)).scalars().all()
+            assert [(r.station, r.owner) for r in stored] == [("OUN", "ops")]  # once
+            runs = s.execute(select(SimulationRow).where(SimulationRow.schedule_id == oun.id)).scalars().all()
+            assert [r.sounding_id for r in runs] == [stored[0].id] * 2 and runs[0].status == "queued"
+            failed = s.execute(select(SimulationRow).where(SimulationRow.schedule_id == gone.id)).scalars().first()
+            assert failed.status == "failed" and "'XYZ'" in failed.error
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+class _Quiet(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
