@@ -12,7 +12,11 @@ from app.store.models import ResultRow, SimulationRow
 
 
 def timestamp(t) -> str | None:
-    return t.astimezone(UTC).isoformat().replace("+00:00", "Z") if t else None
+    """ISO 8601 in UTC with a Z; None for none. SQLite hands stored times back
+    naive: they were written in UTC (not the process's local time)."""
+    if not t:
+        return None
+    return (t if t.tzinfo else t.replace(tzinfo=UTC)).astimezone(UTC).isoformat().replace("+00:00", "Z")
 
 
 def job_json(row: SimulationRow, progress: float | None = None) -> dict:
