@@ -8,6 +8,8 @@ from typing import Any
 from fastapi import APIRouter
 
 from app.api.deps import DB
+from app.api.openapi import answer
+from app.api.responses import Health
 from app.api.views import timestamp
 from app.store import queue
 
@@ -20,7 +22,11 @@ LIVE_WITHIN = timedelta(minutes=2)
 LISTED_WITHIN = timedelta(hours=24)
 
 
-@router.get("/health", summary="Database, workers and their last heartbeats, queue length")
+@router.get(
+    "/health",
+    summary="Database, workers and their last heartbeats, queue length",
+    responses=answer(Health, "The database answers (status says whether a worker is live)"),
+)
 def health(session: DB):
     """``status`` is ``ok`` with at least one live worker and ``degraded``
     without one (jobs are accepted but wait); each listed worker has its last

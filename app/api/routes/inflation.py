@@ -5,6 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.api.deps import DB, Who
+from app.api.openapi import UNDECODABLE, answer, problems
+from app.api.responses import InflationReport
 from app.schemas.inflation import InflationRequest
 from app.schemas.plan import LaunchPlan
 from app.service import inflation
@@ -16,6 +18,18 @@ router = APIRouter(tags=["inflation"])
 @router.post(
     "/inflation",
     summary="What to fill each balloon to, for float, ascent-rate, free-lift, time-to-float or burst targets",
+    responses={
+        **answer(InflationReport, "The fills, their predictions and the filled plan"),
+        **UNDECODABLE,
+        **problems(
+            404,
+            422,
+            why={
+                404: "No such plan_id or scenario (or another key's)",
+                422: "An invalid request, or targets no fill reaches (field names the target)",
+            },
+        ),
+    },
 )
 def post_inflation(body: InflationRequest, session: DB, who: Who):
     plan = LaunchPlan.model_validate_json(

@@ -5,6 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.api.deps import DB, Limit, Offset, PathId, Who
+from app.api.openapi import UNDECODABLE, answer, problems
+from app.api.responses import PlanList, StoredPlan
 from app.schemas.plan import LaunchPlan
 from app.service import predictions as svc
 from app.store.models import PlanRow
@@ -12,18 +14,25 @@ from app.store.models import PlanRow
 router = APIRouter(tags=["plans"])
 
 
-@router.post("/plans", status_code=201, summary="Store a launch plan")
+@router.post(
+    "/plans",
+    status_code=201,
+    summary="Store a launch plan",
+    responses={**answer(StoredPlan, "Stored: the plan as it will be flown", 201), **UNDECODABLE, **problems(422)},
+)
 def post_plan(plan: LaunchPlan, session: DB, who: Who):
     row = svc.create_plan(session, plan, who.owner)
     return {"id": row.id, "name": row.name, "plan": row.body}
 
 
-@router.get("/plans", summary="Stored plans")
+@router.get("/plans", summary="Stored plans", responses={**answer(PlanList, "A page of plans"), **problems(422)})
 def list_plans(session: DB, who: Who, limit: Limit = 50, offset: Offset = 0):
     return {"items": [{"id": r.id, "name": r.name} for r in svc.list_plans(session, limit, offset, who.scope)]}
 
 
-@router.get("/plans/{plan_id}", summary="A stored plan")
+@router.get(
+    "/plans/{plan_id}", summary="A stored plan", responses={**answer(StoredPlan, "The plan"), **problems(404, 422)}
+)
 def get_plan(plan_id: PathId, session: DB, who: Who):
     row = svc.get(session, PlanRow, plan_id, who.scope)
     return {"id": row.id, "name": row.name, "plan": row.body}

@@ -7,7 +7,8 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import Field
 
 from app.api.deps import DB, IdempotencyKey, JobStatus, Limit, Offset, PathId, Submit, Who
-from app.api.openapi import PNG, TRAJECTORY_FORMATS
+from app.api.openapi import PNG, RESULT_PROBLEMS, TRAJECTORY_FORMATS, UNDECODABLE, answer, problems
+from app.api.responses import Simulation, SimulationList
 from app.api.views import job_list, simulation_json
 from app.export.kml import kml_text
 from app.export.plot import plot_png
@@ -57,7 +58,25 @@ class SimulationCreate(LaunchOverrides):
     }
 
 
-@router.post("/simulations", status_code=202, summary="Queue a prediction")
+@router.post(
+    "/simulations",
+    status_code=202,
+    summary="Queue a prediction",
+    responses={
+        **answer(Simulation, "Queued: the new job", 202, location=True),
+        **answer(Simulation, "A repeated Idempotency-Key with the same request: its job as it stands", location=True),
+        **UNDECODABLE,
+        **problems(
+            404,
+            409,
+            422,
+            why={
+                404: "No such plan_id, sounding_id or scenario (or another key's)",
+                409: "The Idempotency-Key is in use by a request still in flight, or by a study",
+            },
+        ),
+    },
+)
 async def post_simulation(body: SimulationCreate, submit: Submit, who: Who, idempotency_key: IdempotencyKey = None):
     # First of the routes: FastAPI tries them in order, and this is the busiest.
     # On the event loop, not the thread pool: the checks are cached and
@@ -90,7 +109,11 @@ async def post_simulation(body: SimulationCreate, submit: Submit, who: Who, idem
         )
 
 
-@router.get("/simulations", summary="Predictions and ensembles, newest first")
+@router.get(
+    "/simulations",
+    summary="Predictions and ensembles, newest first",
+    responses={**answer(SimulationList, "A page of simulations"), **problems(422)},
+)
 def list_simulations(
     session: DB,
     who: Who,
@@ -102,7 +125,9 @@ def list_simulations(
 
 
 @router.get(
-    "/simulations/{sim_id}", summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)"
+    "/simulations/{sim_id}",
+    summary="A prediction: state, progress, metrics, verdict, warnings (and its ensemble)",
+    responses={**answer(Simulation, "The simulation"), **problems(404, 422)},
 )
 def get_simulation(
     sim_id: PathId,
@@ -117,7 +142,14 @@ def get_simulation(
     return out
 
 
-@router.delete("/simulations/{sim_id}", summary="Cancel queued or running work (an ensemble with its chunks)")
+@router.delete(
+    "/simulations/{sim_id}",
+    summary="Cancel queued or running work (an ensemble with its chunks)",
+    responses={
+        **answer(Simulation, "Cancelled: the simulation"),
+        **problems(404, 409, 422, why={409: "It already succeeded, failed or was cancelled"}),
+    },
+)
 def delete_simulation(sim_id: PathId, session: DB, who: Who):
     row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     return simulation_json(svc.cancel_job(session, row, "simulation"), None)
@@ -126,7 +158,10 @@ def delete_simulation(sim_id: PathId, session: DB, who: Who):
 @router.get(
     "/simulations/{sim_id}/trajectory",
     summary="The predicted trajectory as JSON, CSV, GeoJSON or KML",
-    responses=TRAJECTORY_FORMATS,
+    responses={
+        **TRAJECTORY_FORMATS,
+        **RESULT_PROBLEMS,
+    },
 )
 def get_trajectory(
     sim_id: PathId, session: DB, who: Who, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")
@@ -151,7 +186,10 @@ def get_trajectory(
     "/simulations/{sim_id}/plot.png",
     summary="Altitude, climb rate and distance against time",
     response_class=Response,
-    responses=PNG,
+    responses={
+        **PNG,
+        **RESULT_PROBLEMS,
+    },
 )
 def get_plot(sim_id: PathId, session: DB, who: Who):
     row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)

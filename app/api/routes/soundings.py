@@ -5,7 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Query, Request
 
 from app.api.deps import DB, Limit, Offset, PathId, Who
+from app.api.openapi import answer, bad_request, problems
 from app.api.problems import problem
+from app.api.responses import SoundingDetail, SoundingList, StoredSounding
 from app.service import predictions as svc
 from app.store.models import SoundingRow
 
@@ -55,7 +57,17 @@ SOUNDING_BODY = {
 }
 
 
-@router.post("/soundings", status_code=201, summary="Store a sounding file as it comes", openapi_extra=SOUNDING_BODY)
+@router.post(
+    "/soundings",
+    status_code=201,
+    summary="Store a sounding file as it comes",
+    openapi_extra=SOUNDING_BODY,
+    responses={
+        **answer(StoredSounding, "Stored: its summary", 201),
+        **bad_request("Bad Request: a multipart body without a boundary, or broken (Starlette's answer)"),
+        **problems(422, why={422: "An unreadable file (line names where), an unknown format, no file field"}),
+    },
+)
 async def post_sounding(
     request: Request, session: DB, who: Who, format: str | None = Query(None, description="Format; detected if omitted")
 ):
@@ -74,12 +86,18 @@ async def post_sounding(
     return {"id": row.id, **row.summary}
 
 
-@router.get("/soundings", summary="Stored soundings")
+@router.get(
+    "/soundings", summary="Stored soundings", responses={**answer(SoundingList, "A page of soundings"), **problems(422)}
+)
 def list_soundings(session: DB, who: Who, limit: Limit = 50, offset: Offset = 0):
     return {"items": [{"id": r.id, **r.summary} for r in svc.list_soundings(session, limit, offset, who.scope)]}
 
 
-@router.get("/soundings/{sounding_id}", summary="A sounding: summary and levels (SI)")
+@router.get(
+    "/soundings/{sounding_id}",
+    summary="A sounding: summary and levels (SI)",
+    responses={**answer(SoundingDetail, "The sounding"), **problems(404, 422)},
+)
 def get_sounding(sounding_id: PathId, session: DB, who: Who):
     row = svc.get(session, SoundingRow, sounding_id, who.scope)
     return {"id": row.id, **svc.load_sounding(row).summary(levels=True), "warnings": row.summary.get("warnings", [])}

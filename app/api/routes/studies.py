@@ -9,8 +9,9 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import BaseModel, Field, ValidationError
 
 from app.api.deps import DB, IdempotencyKey, JobStatus, Limit, Offset, PathId, Who
-from app.api.openapi import PNG, TABLE_FORMATS
+from app.api.openapi import PNG, RESULT_PROBLEMS, TABLE_FORMATS, UNDECODABLE, answer, problems
 from app.api.problems import problem
+from app.api.responses import PresetList, Study, StudyList
 from app.api.views import job_list, study_json
 from app.errors import plan_error_from
 from app.schemas.ids import RowId
@@ -83,7 +84,11 @@ class StudyCreate(StudySpecFields, LaunchOverrides):
 
 
 # Before /studies/{study_id}, which would otherwise take "presets" for an id.
-@router.get("/studies/presets", summary="Named parameter studies (the paper's Figs. 21-23)")
+@router.get(
+    "/studies/presets",
+    summary="Named parameter studies (the paper's Figs. 21-23)",
+    responses=answer(PresetList, "Every preset"),
+)
 def list_presets():
     out = []
     for name in studies.PRESETS:
@@ -100,7 +105,25 @@ def presets_are_read_only():
     return response
 
 
-@router.post("/studies", status_code=202, summary="Queue a parameter study (split into chunks across workers)")
+@router.post(
+    "/studies",
+    status_code=202,
+    summary="Queue a parameter study (split into chunks across workers)",
+    responses={
+        **answer(Study, "Queued: the new study", 202, location=True),
+        **answer(Study, "A repeated Idempotency-Key: its study as it stands", location=True),
+        **UNDECODABLE,
+        **problems(
+            404,
+            409,
+            422,
+            why={
+                404: "No such plan_id, sounding_id or scenario (or another key's)",
+                409: "The Idempotency-Key is in use by a request still in flight, or by a simulation",
+            },
+        ),
+    },
+)
 def post_study(body: StudyCreate, session: DB, who: Who, idempotency_key: IdempotencyKey = None):
     with svc.idempotency_guard(who.owner, idempotency_key):
         row, created = svc.submit_study(
@@ -124,7 +147,11 @@ def post_study(body: StudyCreate, session: DB, who: Who, idempotency_key: Idempo
     )
 
 
-@router.get("/studies", summary="Parameter studies, newest first")
+@router.get(
+    "/studies",
+    summary="Parameter studies, newest first",
+    responses={**answer(StudyList, "A page of studies"), **problems(422)},
+)
 def list_studies(
     session: DB,
     who: Who,
@@ -135,13 +162,24 @@ def list_studies(
     return job_list(session, STUDY_KINDS, study_json, status, limit, offset, who.scope)
 
 
-@router.get("/studies/{study_id}", summary="A study: state, progress and, when done, its table")
+@router.get(
+    "/studies/{study_id}",
+    summary="A study: state, progress and, when done, its table",
+    responses={**answer(Study, "The study"), **problems(404, 422)},
+)
 def get_study(study_id: PathId, session: DB, who: Who):
     row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
     return study_json(row, svc.result_of(session, study_id), svc.live_progress(session, row))
 
 
-@router.delete("/studies/{study_id}", summary="Cancel a queued or running study")
+@router.delete(
+    "/studies/{study_id}",
+    summary="Cancel a queued or running study",
+    responses={
+        **answer(Study, "Cancelled: the study"),
+        **problems(404, 409, 422, why={409: "It already succeeded, failed or was cancelled"}),
+    },
+)
 def delete_study(study_id: PathId, session: DB, who: Who):
     return study_json(
         svc.cancel_job(session, svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope), "study"), None
@@ -151,7 +189,7 @@ def delete_study(study_id: PathId, session: DB, who: Who):
 @router.get(
     "/studies/{study_id}/table",
     summary="The study's table as JSON or CSV (one row per point)",
-    responses=TABLE_FORMATS,
+    responses={**TABLE_FORMATS, **RESULT_PROBLEMS},
 )
 def get_study_table(study_id: PathId, session: DB, who: Who, format: str = Query("json", pattern="^(json|csv)$")):
     row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
@@ -165,7 +203,7 @@ def get_study_table(study_id: PathId, session: DB, who: Who, format: str = Query
     "/studies/{study_id}/plot.png",
     summary="Each metric against the first parameter",
     response_class=Response,
-    responses=PNG,
+    responses={**PNG, **RESULT_PROBLEMS},
 )
 def get_study_plot(study_id: PathId, session: DB, who: Who):
     row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
