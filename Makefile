@@ -7,7 +7,7 @@ LOCK := requirements.lock
 LOCK_VENV := $(VENV)/lock-tools
 LOCK_FLAGS ?= --upgrade
 
-.PHONY: run demo serve migrate worker test check format bench install lock clean
+.PHONY: run demo serve migrate worker test check format bench fuzz install lock clean
 
 # The exact versions (and hashes) of every dependency, the test and postgres extras included, then
 # the project itself without resolving anything again; pip check fails when pyproject.toml asks for
@@ -70,6 +70,11 @@ bench: $(STAMP)
 	$(PY) bench/run.py
 	$(PY) bench/load.py
 	$(PY) bench/ensemble.py
+
+# Schemathesis at full size against the API (tests/api/test_fuzz.py; make test runs it small): every
+# phase on every operation, STRATOPLAN_FUZZ_EXAMPLES (200) generated calls each. Minutes, not seconds.
+fuzz: $(STAMP)
+	STRATOPLAN_FUZZ_EXAMPLES=$${STRATOPLAN_FUZZ_EXAMPLES:-200} $(PY) -m pytest -q -p no:cacheprovider tests/api/test_fuzz.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info
