@@ -1,0 +1,197 @@
+"""/v1/schedules through the API: create, read, change, delete; validation
+errors name the field; another key's schedule is a 404; runs, latest and
+deliveries after a worker fired and ran one."""
+
+from datetime import UTC, datetime, timedelta
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.main import create_app
+from app.api.routes.soundings import EXAMPLE_SOUNDING
+from app.service import jobs
+from app.service import schedules as sch
+from app.settings import Settings
+from app.store.db import make_engine, make_sessionmaker
+from app.store.migrate import upgrade
+
+A, B = {"X-API-Key": "key-a"}, {"X-API-Key": "key-b"}
+BODY = {
+    "scenario": "weather-balloon-totex-1200",
+    "thermal": False,
+    "interval_s": 3600,
+    "webhook_url": "http://127.0.0.1:9/hook",
+}
+
+
+def _api(folder):
+    url = f"sqlite:///{folder}/s.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url, api_keys="alice:key-a,bob:key-b")))
+    return client, make_sessionmaker(make_engine(url))
+
+
+@pytest.fixture()
+def api(tmp_path):
+    return _api(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def shared_api(tmp_path_factory):
+    """For requests that store nothing (they are refused)."""
+    return _api(tmp_path_factory.mktemp("schedules"))
+
+
+def test_a_schedule_is_created_read_changed_and_deleted(api):
+    client, _ = api
+    r = client.post("/v1/schedules", json={**BODY, "cron": None, "sounding": "latest"}, headers=A)
+    assert r.status_code == 201, r.text
+    s = r.json()
+    assert r.headers["location"] == f"/v1/schedules/{s['id']}" == s["links"]["self"]
+    assert s["interval_s"] == 3600 and s["cron"] is None and s["active"] and s["notify"] == "always"
+    assert s["next_run_at"] is not None and s["sounding"] == "latest" and s["launch_offset_s"] == 0
+    assert client.get("/v1/schedules", headers=A).json()["items"][0]["id"] == s["id"]
+    r = client.patch(f"/v1/schedules/{s['id']}", json={"cron": "30 5,17 * * *", "notify": "verdict_change"}, headers=A)
+    assert r.status_code == 200, r.text
+    s2 = r.json()
+    assert s2["cron"] == "30 5,17 * * *" and s2["interval_s"] is None and s2["notify"] == "verdict_change"
+    assert s2["next_run_at"].endswith(("05:30:00Z", "17:30:00Z"))
+    r = client.patch(f"/v1/schedules/{s['id']}", json={"active": False}, headers=A)
+    assert r.json()["active"] is False and r.json()["next_run_at"] is None
+    assert client.delete(f"/v1/schedules/{s['id']}", headers=A).json()["id"] == s["id"]
+    assert client.get(f"/v1/schedules/{s['id']}", headers=A).status_code == 404
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"interval_s": 5}, "interval_s"),
+        ({"cron": "*/5 * * * *"}, "interval_s"),  # both a cron and an interval
+        ({"interval_s": None}, "interval_s"),  # neither
+        ({"cron": "61 * * * *", "interval_s": None}, "cron"),
+        ({"cron": "* * * * * *", "interval_s": None}, "cron"),  # six fields
+        ({"webhook_url": "ftp://example.org/x"}, "webhook_url"),
+        ({"sounding": "newest"}, "sounding"),
+        ({"notify": "sometimes"}, "notify"),
+        ({"scenario": None}, "plan_id"),
+        ({"plan_id": 1}, "plan_id"),  # and a scenario
+        ({"launch_site": {"latitude_deg": 95, "longitude_deg": 0}}, "launch_site.latitude_deg"),
+        ({"criteria": {"max_sounding_age_h": "soon"}}, "criteria.max_sounding_age_h"),
+        ({"colour": "red"}, "colour"),
+    ],
+)
+def test_validation_errors_are_422_naming_the_field(shared_api, change, field):
+    client, _ = shared_api
+    r = client.post("/v1/schedules", json={**BODY, **change}, headers=A)
+    assert r.status_code == 422, r.text
+    assert r.headers["content-type"].startswith("application/problem+json")
+    assert r.json()["field"].startswith(field), r.json()  # a union names its branch after the field
+
+
+def test_another_keys_schedule_is_not_found(api):
+    client, _ = api
+    sid = client.post("/v1/schedules", json=BODY, headers=A).json()["id"]
+    for method, path in (
+        ("GET", ""),
+        ("PATCH", ""),
+        ("DELETE", ""),
+        ("GET", "/runs"),
+        ("GET", "/latest"),
+        ("GET", "/deliveries"),
+    ):
+        r = client.request(method, f"/v1/schedules/{sid}{path}", headers=B, json={} if method == "PATCH" else None)
+        assert r.status_code == 404 and r.json()["code"] == "not_found", (method, path, r.text)
+    assert client.get("/v1/schedules", headers=B).json()["items"] == []
+    # Nor can B name A's plan or sounding in a schedule of its own.
+    plan = client.post(
+        "/v1/plans", json=client.get("/v1/scenarios/weather-balloon-totex-1200", headers=A).json(), headers=A
+    )
+    sounding = client.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={**A, "content-type": "text/csv"})
+    r = client.post("/v1/schedules", json={**BODY, "scenario": None, "plan_id": plan.json()["id"]}, headers=B)
+    assert r.status_code == 404, r.text
+    r = client.post("/v1/schedules", json={**BODY, "sounding": {"id": sounding.json()["id"]}}, headers=B)
+    assert r.status_code == 404 and r.json()["field"] == "sounding.id"
+    assert client.get(f"/v1/schedules/{sid}", headers=A).status_code == 200
+
+
+def test_runs_latest_and_deliveries(api):
+    client, factory = api
+    sid = client.post("/v1/schedules", json={**BODY, "launch_offset_s": 600}, headers=A).json()["id"]
+    assert client.get(f"/v1/schedules/{sid}/latest", headers=A).status_code == 404  # none finished yet
+    with factory() as s:
+        (run_id,) = sch.fire_due(s, datetime.now(UTC) + timedelta(seconds=1))
+    (run,) = client.get(f"/v1/schedules/{sid}/runs", headers=A).json()["items"]
+    assert run["id"] == run_id and run["status"] == "queued" and run["verdict"] is None
+    slot = datetime.fromisoformat(run["slot_at"].replace("Z", "+00:00"))
+    launch = datetime.fromisoformat(run["launch_time_utc"].replace("Z", "+00:00"))
+    assert launch - slot == timedelta(seconds=600)
+    assert jobs.work_one(factory, "w1", 60, 3) == run_id
+    (run,) = client.get(f"/v1/schedules/{sid}/runs", params={"limit": 1}, headers=A).json()["items"]
+    assert run["status"] == "succeeded" and run["verdict"] == "GO"
+    latest = client.get(f"/v1/schedules/{sid}/latest", headers=A).json()
+    assert latest["id"] == run_id and latest["metrics"]["burst_altitude_m"] > 20_000
+    (d,) = client.get(f"/v1/schedules/{sid}/deliveries", headers=A).json()["items"]
+    assert d["simulation_id"] == run_id and d["state"] == "pending" and d["attempts"] == 0
+    assert client.get(f"/v1/schedules/{sid}/runs", params={"offset": 1}, headers=A).json()["items"] == []
+
+
+def test_every_schedule_answer_is_the_documented_one(api):
+    """Each status of each /v1/schedules operation, answered for real and held
+    to the OpenAPI document (its status, media type and body schema)."""
+    schemathesis = pytest.importorskip("schemathesis")
+    client, factory = api
+    document = client.get("/openapi.json").json()
+    spec = schemathesis.openapi.from_dict(document)
+    seen = set()
+
+    def call(method, url, path, **kw):
+        r = client.request(method, url, headers=A, **kw)
+        answer = document["paths"][path][method.lower()]["responses"].get(str(r.status_code))
+        assert answer is not None, f"{method} {url} -> {r.status_code}: undocumented: {r.text[:300]}"
+        assert r.headers["content-type"].split(";")[0] in answer["content"]
+        spec[path][method].validate_response(r)
+        seen.add((method, path, str(r.status_code)))
+        return r
+
+    one, runs = "/v1/schedules/{schedule_id}", "/v1/schedules/{schedule_id}"
+    sid = call("POST", "/v1/schedules", "/v1/schedules", json={**BODY, "sounding": {"latest_for_station": "X"}}).json()[
+        "id"
+    ]
+    call("POST", "/v1/schedules", "/v1/schedules", json={**BODY, "interval_s": 1})
+    call("POST", "/v1/schedules", "/v1/schedules", json={**BODY, "scenario": "nope"})
+    call("GET", "/v1/schedules", "/v1/schedules")
+    call("GET", "/v1/schedules?limit=0", "/v1/schedules")
+    call("GET", f"/v1/schedules/{sid}", one)
+    call("GET", "/v1/schedules/999", one)
+    call("PATCH", f"/v1/schedules/{sid}", one, json={"ensemble": {"members": 5, "seed": 2}, "sounding": None})
+    call("PATCH", f"/v1/schedules/{sid}", one, json={"notify": None})
+    call("PATCH", "/v1/schedules/999", one, json={})
+    for sub in ("runs", "latest", "deliveries"):
+        call("GET", f"/v1/schedules/999/{sub}", f"{runs}/{sub}")
+        call("GET", f"/v1/schedules/0/{sub}", f"{runs}/{sub}")
+    call("GET", f"/v1/schedules/{sid}/latest", f"{runs}/latest")  # 404: nothing finished
+    with factory() as s:
+        sch.fire_due(s, datetime.now(UTC) + timedelta(seconds=1))
+    while jobs.work_one(factory, "w1", 60, 3) is not None:
+        pass
+    fail = client.post("/v1/schedules", json={**BODY, "sounding": {"latest_for_station": "NONE"}}, headers=A).json()
+    with factory() as s:
+        sch.fire_due(s, datetime.now(UTC) + timedelta(seconds=1))  # no such sounding: a failed run
+    for s_id in (sid, fail["id"]):
+        call("GET", f"/v1/schedules/{s_id}/runs", f"{runs}/runs")
+        call("GET", f"/v1/schedules/{s_id}/latest", f"{runs}/latest")
+        call("GET", f"/v1/schedules/{s_id}/deliveries", f"{runs}/deliveries")
+    call("DELETE", f"/v1/schedules/{sid}", one)
+    call("DELETE", "/v1/schedules/0", one)
+    call("DELETE", "/v1/schedules/999", one)
+    call("GET", "/v1/schedules/0", one)
+    call("PATCH", "/v1/schedules/0", one, json={})
+    documented = {
+        (m.upper(), p, st)
+        for p, ops in document["paths"].items()
+        if p.startswith("/v1/schedules")
+        for m, op in ops.items()
+        for st in op["responses"]
+        if st not in ("401", "413")  # the Guard's, tested for every route in test_openapi_examples
+    }
+    assert documented <= seen, sorted(documented - seen)
