@@ -128,6 +128,23 @@ def test_the_guard_s_errors_are_documented_where_they_are_answered(tmp_path):
     assert guarded["/v1/plans"]["get"]["responses"]["401"]["headers"]["WWW-Authenticate"]["required"] is True
 
 
+def test_every_example_body_is_a_request_the_service_takes(tmp_path):
+    # /docs offers each body's examples as they stand: each must be taken as it is.
+    url = f"sqlite:///{tmp_path}/bodies.db"
+    upgrade(url)
+    client = TestClient(create_app(Settings(database_url=url)))
+    document = client.get("/openapi.json").json()
+    tried = 0
+    for path, operations in document["paths"].items():
+        for method, op in operations.items():
+            ref = op.get("requestBody", {}).get("content", {}).get("application/json", {}).get("schema", {}).get("$ref")
+            for example in document["components"]["schemas"][ref.rsplit("/", 1)[1]].get("examples", []) if ref else []:
+                r = client.request(method, path, json=example)
+                assert 200 <= r.status_code < 300, (method, path, example, r.text)
+                tried += 1
+    assert tried >= 7
+
+
 def test_the_raw_sounding_body_has_a_runnable_example(tmp_path):
     # /docs offers POST /v1/soundings with this example; it must store cleanly.
     from fastapi.testclient import TestClient
