@@ -16,8 +16,11 @@ air's); the thermal model gives them derivatives and nothing else changes.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
 import numpy as np
+from numba import njit
 
 from .atmosphere import gravity_at
 from .balloons import (
@@ -137,6 +140,17 @@ from .packing import (
 from .system import MAX_BALLAST_DROPS
 from .thermal import SIGMA, film_fluxes, h_external, h_internal, sunlit_fraction
 from .vectorize import FloatArray, IntArray
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _releasing(fn: _F) -> _F:
+    """``njit(cache=True, nogil=True)``: :func:`app.physics.jit.compiled` that
+    lets other Python threads run while it does. For the flight kernel, which
+    holds no Python object: a flight in one of the service's threads (an API
+    request's, beside a worker's heartbeat) no longer stops the others for the
+    whole of its integration (a second for a ten-day float)."""
+    return cast(_F, njit(cache=True, nogil=True)(fn))
 
 
 @inlined
@@ -838,7 +852,7 @@ def _grown(
     return t_new, y_new, a_new
 
 
-@compiled
+@_releasing
 def integrate(
     t0: float,
     y0: FloatArray,
