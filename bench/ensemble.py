@@ -9,6 +9,10 @@ Prints JSON lines {"name": ..., "value": ...}:
   the run, divided by the members) [ms], the figure to set beside ASTRA's
   per-member time (docs/benchmarks.md);
 - ensemble_in_process_per_member_ms: members flown in this process, no queue.
+
+Each line also carries ``reference_ms``, the fixed reference workload
+(bench/reference.py) timed in this run just before the figure, and
+``ratio_to_reference``, the figure over it (see bench/run.py).
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from reference import reference_ms  # noqa: E402
 
 from app import scenarios  # noqa: E402
 from app.schemas.ensemble import EnsembleSpec  # noqa: E402
@@ -58,21 +64,22 @@ def _run(factory, spec: EnsembleSpec) -> str:
         time.sleep(0.05)
 
 
+def report(name: str, value: float, ref_ms: float, ms_per_unit: float = 1.0) -> None:
+    """One figure and its ratio to the reference (``value * ms_per_unit`` over ``ref_ms``)."""
+    line = {"name": name, "value": round(value, 2), "reference_ms": round(ref_ms, 1)}
+    line["ratio_to_reference"] = round(value * ms_per_unit / ref_ms, 4)
+    print(json.dumps(line), flush=True)
+
+
 def main():
     plan = with_values(scenarios.load_plan(SCENARIO), HOLD)
     spec = EnsembleSpec(members=40, seed=7)
     ctx = E.context(plan, spec, thermal=True)
     E.run_member(ctx, spec, 0)
+    ref = reference_ms()
     t0 = time.perf_counter()
     E.run_members(ctx, spec, 0, spec.members)
-    print(
-        json.dumps(
-            {
-                "name": "ensemble_in_process_per_member_ms",
-                "value": round((time.perf_counter() - t0) / spec.members * 1000, 2),
-            }
-        )
-    )
+    report("ensemble_in_process_per_member_ms", (time.perf_counter() - t0) / spec.members * 1000, ref)
 
     tmp = tempfile.mkdtemp(prefix="stratoplan-ens-")
     url = f"sqlite:///{tmp}/ens.db"
@@ -91,14 +98,15 @@ def main():
         # Warm, like the other figures: a small ensemble first, so each worker
         # has loaded numba's cache and its sun table before the clock starts.
         _run(factory, EnsembleSpec(members=20, seed=0))
+        ref = reference_ms()
         cpu0 = sum(_cpu_s(w.pid) for w in workers)
         t0 = time.perf_counter()
         status = _run(factory, EnsembleSpec(members=MEMBERS, seed=1))
         wall = time.perf_counter() - t0
         cpu = sum(_cpu_s(w.pid) for w in workers) - cpu0
         assert status == "succeeded", status
-        print(json.dumps({"name": "ensemble_1000_thermal_s", "value": round(wall, 2)}))
-        print(json.dumps({"name": "ensemble_per_member_ms", "value": round(cpu / MEMBERS * 1000, 2)}))
+        report("ensemble_1000_thermal_s", wall, ref, ms_per_unit=1000.0)
+        report("ensemble_per_member_ms", cpu / MEMBERS * 1000, ref)
     finally:
         for w in workers:
             w.send_signal(signal.SIGTERM)

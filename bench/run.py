@@ -1,32 +1,61 @@
-"""Benchmarks: one JSON line per figure, {"name": ..., "median_ms": ...}.
+"""Benchmarks: one JSON line per figure, {"name": ..., "median_ms": ..., "ratio_to_reference": ...}.
 
 Run with ``make bench``. Every figure is warm (numba compiled and loaded,
 environment table built) and the median of repeated runs; a flight includes
-building the result (sampling, lat/lon), not parsing the plan.
+building the result (sampling, lat/lon), not parsing the plan, except the
+``predict_*`` figures (a flight as a user calls it: ``app.predict``, plan and
+sounding read, fills solved, metrics and verdict) and ``cli_*`` (a whole
+``python -m app.cli`` process, imports and all).
+
+Beside each figure the fixed reference workload (bench/reference.py, an
+ASTRA-style scipy ascent) is timed in the same run, just before and just
+after it: ``ratio_to_reference`` is the figure's median over the reference's,
+a figure that a busy or a faster machine moves much less than the
+milliseconds. ``cpu_median_ms`` is the median CPU time (children's included:
+the CLI process), which other work on a shared machine moves less than the
+wall time.
 """
 
 from __future__ import annotations
 
 import json
+import resource
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
-from app import scenarios
+from reference import reference_ms
+
+from app import library, scenarios
 from app.physics import equilibrium as eq
 from app.physics.simulate import simulate
 from app.physics.sun import SunTable
 from app.schemas.inflation import InflationTargets
 from app.service import inflation, plans
+from app.service.validation import default_data_dir
+
+ROOT = Path(__file__).resolve().parents[1]
+WEATHER_BALLOON = "weather-balloon-totex-1200"
+
+
+def _cpu_s():
+    """CPU time of this process and of its finished children [s]."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
 
 
 def median_ms(fn, repeats):
+    """(wall median, wall minimum, CPU median) of ``repeats`` warm runs [ms]."""
     fn()
-    samples = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = _cpu_s(), time.perf_counter()
         fn()
-        samples.append((time.perf_counter() - t0) * 1000.0)
-    return statistics.median(samples), min(samples)
+        wall.append((time.perf_counter() - t0) * 1000.0)
+        cpu.append((_cpu_s() - c0) * 1000.0)
+    return statistics.median(wall), min(wall), statistics.median(cpu)
 
 
 def flight(name, thermal=False, **overrides):
@@ -43,8 +72,38 @@ def flight(name, thermal=False, **overrides):
     return lambda: simulate(system, env, options, sun)
 
 
+def cli_flight():
+    """A whole CLI process: ``python -m app.cli simulate weather-balloon-totex-1200``."""
+    cmd = [sys.executable, "-m", "app.cli", "simulate", WEATHER_BALLOON]
+    return lambda: subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+
+
+def report(name, fn, repeats):
+    # The reference just before and just after the figure: a machine that slows down or speeds up during the
+    # figure moves both.
+    before = reference_ms()
+    med, best, cpu = median_ms(fn, repeats)
+    ref = 0.5 * (before + reference_ms())
+    line = {"name": name, "median_ms": round(med, 3), "min_ms": round(best, 3), "cpu_median_ms": round(cpu, 3)}
+    line.update(repeats=repeats, reference_ms=round(ref, 1), ratio_to_reference=round(med / ref, 4))
+    print(json.dumps(line), flush=True)
+
+
 def main():
-    cases = [
+    sounding = default_data_dir() / "soundings" / "sp.sounding"
+    user = []
+    if sounding.is_file():
+        # As a user calls it: the thermal model (the default), the plan's fills solved through the sounding.
+        user.append(
+            ("predict_thermal_sounding_weather_balloon", lambda: library.predict(WEATHER_BALLOON, sounding), 10)
+        )
+    else:
+        print(json.dumps({"name": "predict_thermal_sounding_weather_balloon", "skipped": f"no sounding at {sounding}"}))
+    user += [
+        ("predict_no_thermal_weather_balloon", lambda: library.predict(WEATHER_BALLOON, thermal=False), 10),
+        ("cli_simulate_weather_balloon", cli_flight(), 5),
+    ]
+    cases = user + [
         # The paper's dual flights followed 2 h after their float apex (the scenarios follow a whole night).
         ("flight_no_thermal_exp1", flight("paper-exp1-dual", **{"options.float_hold_s": 7200.0}), 30),
         ("flight_no_thermal_exp2", flight("paper-exp2-single"), 30),
@@ -91,8 +150,7 @@ def main():
     )
     cases.append(("plan_to_system_exp1", lambda: plans.build_system(plan, env), 30))
     for name, fn, repeats in cases:
-        med, best = median_ms(fn, repeats)
-        print(json.dumps({"name": name, "median_ms": round(med, 3), "min_ms": round(best, 3), "repeats": repeats}))
+        report(name, fn, repeats)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,81 @@
+"""The benchmarks' fixed reference workload: an ASTRA-style latex balloon ascent.
+
+A pure-Python right-hand side integrated by ``scipy.integrate.odeint``, the way
+ASTRA (sobester/astra_simulator) flies a balloon: two states (altitude,
+vertical speed); the gas volume from the ideal gas law at the air's
+temperature and pressure (US-1976, :func:`app.physics.atmosphere.standard_atmosphere`,
+one scalar call per evaluation); buoyancy minus weight; drag 0.5 rho v|v| Cd A
+with Cd 0.3 on the balloon's cross-section; a constant gas mass; burst where
+the diameter reaches the burst diameter, about 30 km up.
+
+Every input is fixed, so its time measures the machine (its speed and its
+load at that moment), not stratoplan: ``make bench`` measures it in the same
+run as each figure and reports the figure as a multiple of it
+(``ratio_to_reference``), a number that can be compared across machines and
+days when the milliseconds cannot.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import numpy as np
+from scipy.integrate import odeint
+
+from app.physics.atmosphere import standard_atmosphere
+
+G = 9.80665
+R_U = 8.314462618
+M_HE = 4.002602e-3  # helium [kg/mol]
+GAS_KG = 0.61  # helium: 2.6 kg of neck lift, about 5 m/s at launch
+BALLOON_KG = 1.2  # a Totex 1200 g envelope
+PAYLOAD_KG = 1.5
+BURST_DIAMETER_M = 8.63
+CD = 0.3
+T_GRID = np.linspace(0.0, 7200.0, 1441)  # 5 s output; the burst comes near 6300 s
+
+
+def _diameter(z: np.ndarray) -> np.ndarray:
+    air = standard_atmosphere(z)
+    volume = GAS_KG * R_U * air.temperature / (M_HE * air.pressure)
+    return np.asarray((6.0 * volume / math.pi) ** (1.0 / 3.0))
+
+
+def _rhs(y: np.ndarray, t: float) -> list[float]:
+    z, v = float(y[0]), float(y[1])
+    air = standard_atmosphere(z)
+    volume = GAS_KG * R_U * air.temperature / (M_HE * air.pressure)
+    diameter = (6.0 * volume / math.pi) ** (1.0 / 3.0)
+    area = 0.25 * math.pi * diameter * diameter
+    mass = GAS_KG + BALLOON_KG + PAYLOAD_KG
+    force = air.density * volume * G - mass * G - 0.5 * air.density * v * abs(v) * CD * area
+    return [v, force / mass]
+
+
+def ascent() -> tuple[float, float]:
+    """Fly the ascent; returns (burst time [s], burst altitude [m])."""
+    sol = odeint(_rhs, [0.0, 0.0], T_GRID, rtol=1e-8, atol=1e-6)
+    z = sol[:, 0]
+    d = _diameter(z)
+    k = int(np.argmax(d >= BURST_DIAMETER_M))
+    if k == 0:
+        return math.nan, math.nan
+    f = (BURST_DIAMETER_M - d[k - 1]) / (d[k] - d[k - 1])
+    return float(T_GRID[k - 1] + f * (T_GRID[k] - T_GRID[k - 1])), float(z[k - 1] + f * (z[k] - z[k - 1]))
+
+
+def reference_ms(repeats: int = 3) -> float:
+    """Median wall time of ``repeats`` runs of :func:`ascent` [ms]."""
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ascent()
+        samples.append((time.perf_counter() - t0) * 1000.0)
+    return statistics.median(samples)
+
+
+if __name__ == "__main__":
+    t_burst, z_burst = ascent()
+    print(f"burst at {z_burst:.0f} m after {t_burst:.0f} s; {reference_ms(5):.1f} ms per run")
