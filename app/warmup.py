@@ -94,8 +94,8 @@ def main() -> int:
     signatures = compiled_signatures()
     n = sum(len(s) for s in signatures.values())
     print(
-        f"stratoplan: {n} kernel signatures ({len(signatures)} functions) compiled and cached in "
-        f"{time.perf_counter() - t0:.0f} s, in {_cache_dir(kernel.integrate)}",
+        f"stratoplan: the kernels are in numba's cache ({n} signatures of {len(signatures)} functions called, "
+        f"compiled or loaded in {time.perf_counter() - t0:.0f} s): {_cache_dir(kernel.integrate)}",
         flush=True,
     )
     return 0
