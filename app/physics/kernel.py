@@ -836,6 +836,26 @@ def _event_values(
             out[4 + i] = -1.0
 
 
+@inlined
+def _grid_time(k: int, origin: float, first: float, delta: float) -> float:
+    """The k-th time of ``np.arange(origin, stop, interval)``, by numpy's own
+    arithmetic: origin, first = origin + interval, then origin + k (first - origin)."""
+    if k == 0:
+        return origin
+    if k == 1:
+        return first
+    return origin + k * delta
+
+
+@inlined
+def _next_sample(k: int, origin: float, first: float, delta: float, minute: float, minute_due: bool) -> float:
+    """The next sample time: the grid's k-th, or the minute after the origin if that comes first."""
+    g = _grid_time(k, origin, first, delta)
+    if minute_due and minute < g:
+        return minute
+    return g
+
+
 @compiled
 def _grown(
     t_hist: FloatArray, y_hist: FloatArray, a_hist: FloatArray, rows: int, need: int
@@ -863,7 +883,8 @@ def integrate(
     inv_dz: float,
     opts: FloatArray,
     atol: FloatArray,
-    t_out: FloatArray,
+    t_origin: float,
+    interval: float,
     t_hist: FloatArray,
     y_hist: FloatArray,
     a_hist: FloatArray,
@@ -875,20 +896,20 @@ def integrate(
     """Integrate one body from (t0, y0) until it lands, is released, or reaches
     the end time. Events are located to within 1e-3 s or 1e-3 in their value.
 
-    History: the rows at the sample times ``t_out`` (ascending; those up to t0
-    are skipped), each the linear interpolation between the states at the
-    ends of the step it falls in, and the states themselves around the steps
-    that need them: the first row, the steps that meet an event (the burst's
-    with the state just before it too), and the last step. The caller's
-    resampling on to ``t_out`` is then exact, and the same as from the state
-    after every step. The buffers grow (and are returned) when they fill.
+    History: the rows at the sample times of the body's output (those after
+    t0 of ``np.arange(t_origin, ., interval)`` and ``t_origin + 60``), each the
+    linear interpolation between the states at the ends of the step it falls
+    in, and the states themselves around the steps that need them: the first
+    row, the steps that meet an event (the burst's with the state just before
+    it too), and the last step. The caller's resampling on to the sample times
+    is then exact, and the same as from the state after every step. The
+    buffers grow (and are returned) when they fill.
 
     Returns (status, rows_written, events_written, steps_taken, final_time,
     t_hist, y_hist, a_hist).
     """
     n = y0.shape[0]
     nc = cfg.shape[0]
-    n_out = t_out.shape[0]
     max_events = ev_kind.shape[0]
     rtol = opts[O_RTOL]
     h_max = opts[O_MAX_STEP]
@@ -920,9 +941,14 @@ def integrate(
     a_hist[0, :, :] = aux
     rows = 1
     stored = True  # the last row stored is the current state
-    si = 0  # the next sample time
-    while si < n_out and t_out[si] <= t0:
+    # The sample clock: the next grid index, and the minute sample if still to come.
+    first_sample = t_origin + interval
+    delta = first_sample - t_origin
+    si = max(0, int((t0 - t_origin) / delta) - 2)
+    while _grid_time(si, t_origin, first_sample, delta) <= t0:
         si += 1
+    minute = t_origin + 60.0
+    minute_due = minute > t0
     airborne = y[2] > opts[O_GROUND] + 1.0
     apex_armed = opts[O_APEX_ARMED] != 0.0
     t_end = opts[O_T_END]
@@ -1158,10 +1184,10 @@ def integrate(
         if done or events > events_before:
             # Store this step's ends as they are: a burst's jump, an event's
             # row, the last state (which the caller joins to the next body's).
-            for _ in range(n_out):
-                if si >= n_out or t_out[si] > t:
-                    break
+            while _grid_time(si, t_origin, first_sample, delta) <= t:
                 si += 1
+            if minute <= t:
+                minute_due = False
             if rows + 2 > t_hist.shape[0]:
                 t_hist, y_hist, a_hist = _grown(t_hist, y_hist, a_hist, rows, rows + 2)
             if not stored:
@@ -1180,12 +1206,12 @@ def integrate(
             # The samples in (t_prev, t], interpolated as the caller would.
             stored = False
             dt = t - t_prev
-            for _ in range(n_out):
-                if si >= n_out or t_out[si] > t:
+            while True:
+                ts = _next_sample(si, t_origin, first_sample, delta, minute, minute_due)
+                if ts > t:
                     break
                 if rows + 1 > t_hist.shape[0]:
                     t_hist, y_hist, a_hist = _grown(t_hist, y_hist, a_hist, rows, rows + 1)
-                ts = t_out[si]
                 t_hist[rows] = ts
                 if ts == t:
                     y_hist[rows, :] = y
@@ -1199,7 +1225,10 @@ def integrate(
                         for q in range(NAUX):
                             a_hist[rows, i, q] = aux_prev[i, q] + w * (aux[i, q] - aux_prev[i, q])
                 rows += 1
-                si += 1
+                if minute_due and ts == minute:
+                    minute_due = False
+                if _grid_time(si, t_origin, first_sample, delta) == ts:
+                    si += 1
         if done:
             return (ST_END if status < 0 else status), rows, events, steps, t, t_hist, y_hist, a_hist
         if first < 0:

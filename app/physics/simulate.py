@@ -120,20 +120,6 @@ def _keep_buffers(t_h: FloatArray, y_h: FloatArray, a_h: FloatArray) -> None:
         _buffers.flat = (t_h, y_h.reshape(-1), a_h.reshape(-1))
 
 
-def output_times(t_origin: float, t_stop: float, interval: float) -> FloatArray:
-    """The sample times of a body's output from ``t_origin`` (its launch)
-    until at most ``t_stop``: every ``interval``, and one minute after the
-    origin (the initial ascent rate's). :func:`_assemble` samples the body on
-    these (and on its events and last time), so the kernel stores its history
-    at them."""
-    grid: FloatArray = np.arange(t_origin, t_stop, interval)
-    minute = t_origin + 60.0
-    k = int(np.searchsorted(grid, minute))
-    if k == len(grid) or grid[k] != minute:
-        grid = np.insert(grid, k, minute)
-    return grid
-
-
 def _run(
     cfg: FloatArray,
     flags: IntArray,
@@ -143,14 +129,17 @@ def _run(
     env: Environment,
     opts: FloatArray,
     comp_index: np.ndarray,
-    t_out: FloatArray,
+    t_origin: float,
+    interval: float,
     atol_scale: float = 1.0,
     rows_hint: int | None = None,
 ) -> _Segment:
     """Fly one body from (t0, y0) to its end; its history at the sample times
-    ``t_out`` (and around its events). ``rows_hint`` starts the history in
-    buffers of its own of that many rows (the tests' small buffers, which the
-    kernel grows as it goes) instead of the thread's."""
+    of the output of a body that started at ``t_origin`` (every ``interval``,
+    and a minute after the origin: what :func:`_assemble` samples, besides the
+    events and the end) and around its events. ``rows_hint`` starts the
+    history in buffers of its own of that many rows (the tests' small buffers,
+    which the kernel grows as it goes) instead of the thread's."""
     opts = opts.copy()
     opts[L.O_T_END] = t_end
     n_comp = cfg.shape[0]
@@ -159,9 +148,8 @@ def _run(
     inv_dz = 1.0 / env.spacing_m
     fl = flags.copy()
     n_ev = 16 + 2 * n_comp  # one burst and one opening per component, plus the rest
-    t_out = t_out[t_out > t0]
     if rows_hint is None:
-        expected = int(np.searchsorted(t_out, t_end, side="right"))  # samples if the body flies to its end
+        expected = int((t_end - t0) / interval)  # samples if the body flies to its end
         t_h, y_h, a_h = _history_buffers(y0.shape[0], n_comp, min(expected, 4096) + 64)
         given = t_h.shape[0]
     else:
@@ -180,7 +168,8 @@ def _run(
         inv_dz,
         opts,
         atol,
-        t_out,
+        t_origin,
+        interval,
         t_h,
         y_h,
         a_h,
@@ -313,9 +302,10 @@ def simulate(
         )
 
     t_limit = options.max_duration_s
-    # The payload's output starts at the launch and ends within t_limit of the release at the latest.
-    t_out = output_times(0.0, 2.0 * t_limit, options.output_interval_s)
-    seg1 = _run(cfg, flags, y0, 0.0, t_limit, environment, opts1, np.arange(len(comps)), t_out, options.atol_scale)
+    dt_out = options.output_interval_s
+    seg1 = _run(
+        cfg, flags, y0, 0.0, t_limit, environment, opts1, np.arange(len(comps)), 0.0, dt_out, options.atol_scale
+    )
     payload_segments = [seg1]
     tow_segments = []
     if seg1.status == L.ST_RELEASED:
@@ -326,7 +316,7 @@ def simulate(
         t_rel = float(seg1.t[-1])
         slots = L.NSLOT
 
-        def fly(idx: np.ndarray, y_body: np.ndarray, samples: FloatArray) -> _Segment:
+        def fly(idx: np.ndarray, y_body: np.ndarray, t_origin: float) -> _Segment:
             """One body after the release: its components ``idx`` from state ``y_body``."""
             opts_b = pack_options(system, options, release=False, sun=sun, ground_temperature_K=t_ground)
             armed = _has_float_balloon([comps[i] for i in idx], seg1.flags[idx])
@@ -340,20 +330,20 @@ def simulate(
                 environment,
                 opts_b,
                 idx,
-                samples,
+                t_origin,
+                dt_out,
                 options.atol_scale,
             )
 
         # Station-keeping body: everything below the release unit.
         idx_s = np.arange(ri + 1, len(comps))
         y_s = np.concatenate([y_rel[: L.BASE], y_rel[L.BASE + slots * (ri + 1) :]])
-        payload_segments.append(fly(idx_s, y_s, t_out))
+        payload_segments.append(fly(idx_s, y_s, 0.0))  # the payload's output starts at the launch
         # Assisting body: the release unit and everything above it.
         idx_t = np.arange(0, ri + 1)
         y_t = np.concatenate([y_rel[: L.BASE], y_rel[L.BASE : L.BASE + slots * (ri + 1)]])
         y_t[2] = y_rel[2] + offsets[ri]
-        # Its output starts at the release.
-        tow_segments.append(fly(idx_t, y_t, output_times(t_rel, t_rel + t_limit, options.output_interval_s)))
+        tow_segments.append(fly(idx_t, y_t, t_rel))  # its output starts at the release
     elif system.release is not None:
         warnings.append(f"the release trigger ({system.release.kind}) never fired")
 

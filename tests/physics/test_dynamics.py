@@ -116,9 +116,9 @@ def test_constant_wind_carries_a_neutral_body_exactly_along_it():
     t_h, y_h, a_h = np.empty(n), np.empty((n, y0.size)), np.empty((n, 2, L.NAUX))
     ev = (np.empty(16, np.int64), np.empty(16), np.empty(16, np.int64), np.empty(16, np.int64))
     atol = np.full(y0.size, 1e-6)
-    samples = np.arange(0.0, 1800.0, 5.0)  # the history is stored at these times (and at the ends)
+    samples = (0.0, 5.0)  # the history is stored every 5 s from t = 0 (and at the ends)
     status, rows, _, _, _, t_h, y_h, a_h = K.integrate(
-        0.0, y0, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, samples, t_h, y_h, a_h, *ev
+        0.0, y0, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, *samples, t_h, y_h, a_h, *ev
     )
     y = y_h[:rows]
     cross = y[:, 0] * -3.0 - y[:, 1] * 7.0  # zero when the track is along (7, -3)
@@ -131,7 +131,7 @@ def test_constant_wind_carries_a_neutral_body_exactly_along_it():
     y1 = y0.copy()
     y1[3], y1[4] = 7.0, -3.0
     status, rows, _, _, _, t_h, y_h, a_h = K.integrate(
-        0.0, y1, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, samples, t_h, y_h, a_h, *ev
+        0.0, y1, cfg, flags, env.packed, float(env.altitude_m[0]), 0.1, opts, atol, *samples, t_h, y_h, a_h, *ev
     )
     np.testing.assert_allclose(y_h[:rows, 0], 7.0 * t_h[:rows], atol=1e-6)
     np.testing.assert_allclose(y_h[:rows, 1], -3.0 * t_h[:rows], atol=1e-6)

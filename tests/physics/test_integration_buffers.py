@@ -57,12 +57,16 @@ def _columns(body):
     return cols
 
 
-@pytest.mark.parametrize("name", ["paper-exp1-dual", "nasa-zpb-sunset"])
-def test_the_output_interval_samples_the_same_flight(name):
+@pytest.mark.parametrize(
+    ("name", "fine_s", "coarse_s"),
+    [("paper-exp1-dual", 10.0, 30.0), ("paper-exp1-dual", 7.0, 21.0), ("nasa-zpb-sunset", 10.0, 30.0)],
+)
+def test_the_output_interval_samples_the_same_flight(name, fine_s, coarse_s):
     # The steps do not depend on the output times: the samples two output intervals share are the same to the
-    # last bit, around the events (release, burst, apex) too, and so are the events.
-    fine = library.predict(name, options__output_interval_s=10.0)
-    coarse = library.predict(name, options__output_interval_s=30.0)
+    # last bit (the tow's grid starts at the release; at 7 s the minute sample is off the grid), around the
+    # events (release, burst, apex) too, and so are the events.
+    fine = library.predict(name, options__output_interval_s=fine_s)
+    coarse = library.predict(name, options__output_interval_s=coarse_s)
     assert [(e.kind, e.time_s, e.altitude_m) for e in fine.result.events] == [
         (e.kind, e.time_s, e.altitude_m) for e in coarse.result.events
     ]
