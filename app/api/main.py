@@ -39,6 +39,7 @@ __all__ = ["PROBLEM", "SOUNDING_BODY", "Guard", "create_app", "problem"]
 @contextlib.asynccontextmanager
 async def lifespan(app: FastAPI):
     svc.warm_up()
+    app.openapi()  # built once here, not by the first visitor of /docs
     # Move the many long-lived objects of the imports (numba's type system
     # above all) out of the collector's view, so a full collection does not
     # scan them while requests are in flight.

@@ -150,14 +150,9 @@ def _add_components(doc: dict[str, Any], models: tuple[type[BaseModel], ...]) ->
 
 
 def bad_request(description: str) -> Responses:
-    """A 400 answered by FastAPI or Starlette themselves, before the route: not
-    problem details but their own ``{"detail": ...}``."""
-    schema = {
-        "type": "object",
-        "properties": {"detail": {"type": "string", "examples": ["There was an error parsing the body"]}},
-        "required": ["detail"],
-    }
-    return {400: {"description": description, "content": {"application/json": {"schema": schema}}}}
+    """A 400 answered by FastAPI or Starlette themselves, before the route
+    (app.api.problems.http_error makes it problem details, with no code)."""
+    return {400: {"description": description, "content": {PROBLEM_JSON: {"schema": problem_schema(400)}}}}
 
 
 #: For the routes whose JSON body FastAPI parses.

@@ -4,9 +4,12 @@ handlers. Which status and title a domain error gets is decided in one place,
 
 from __future__ import annotations
 
+from http import HTTPStatus
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException
 
 from app.errors import StratoplanError, error_attributes, error_info
 
@@ -42,9 +45,24 @@ async def stratoplan_error(_request: Request, exc: StratoplanError) -> JSONRespo
     return problem(info.status, info.title, str(exc), code=info.code, **error_attributes(exc))
 
 
+async def http_error(_request: Request, exc: HTTPException) -> JSONResponse:
+    """What the HTTP layer refuses before a route (an unknown path, a method
+    the path lacks, a body that is not text) as problem details too, with its
+    headers; no ``code``: no project error says why."""
+    try:
+        title = HTTPStatus(exc.status_code).phrase
+    except ValueError:
+        title = "Error"
+    response = problem(exc.status_code, title, str(exc.detail))
+    response.headers.update(exc.headers or {})
+    return response
+
+
 def add_handlers(app: FastAPI) -> None:
-    """Register the handlers: one for request validation, one for every project error."""
+    """Register the handlers: the HTTP layer's errors, request validation,
+    and every project error."""
     # The decorator form: add_exception_handler's annotation takes only
     # handlers of any Exception, not of the class they are registered for.
+    app.exception_handler(HTTPException)(http_error)
     app.exception_handler(RequestValidationError)(invalid_request)
     app.exception_handler(StratoplanError)(stratoplan_error)

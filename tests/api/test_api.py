@@ -145,6 +145,7 @@ def test_an_exhausted_connection_pool_never_blocks_the_event_loop(tmp_path):
     url = f"sqlite:///{tmp_path}/api.db"
     upgrade(url)
     app = create_app(Settings(database_url=url))
+    app.openapi()  # as the lifespan does (ASGITransport runs none): the loop serves the built document
     engine = app.state.engine
     held, release = [], threading.Event()
 
@@ -431,3 +432,19 @@ def test_a_sounding_station_past_its_column_is_a_422(env):
     body = json.dumps({"station": "03808", "levels": levels})
     r = client.post("/v1/soundings?format=json", content=body, headers={"content-type": "application/json"})
     assert r.status_code == 201 and r.json()["station"] == "03808", r.text
+
+
+def test_the_http_layers_refusals_are_problem_details_too(env):
+    # An unknown path, a method the path lacks, a body that is not text: the
+    # answers FastAPI and Starlette give before any route (issue 15's fuzzing).
+    client, _ = env
+    for r, status in (
+        (client.get("/v1/nowhere"), 404),
+        (client.put("/v1/plans"), 405),
+        (client.post("/v1/plans", content=b'{"name": "\xff\x12"}', headers={"content-type": "application/json"}), 400),
+    ):
+        assert r.status_code == status, r.text
+        assert r.headers["content-type"] == "application/problem+json"
+        doc = r.json()
+        assert doc["status"] == status and doc["title"] and doc["detail"] and "code" not in doc
+    assert client.put("/v1/plans").headers["allow"]  # kept (Starlette's: the first route's methods only)
