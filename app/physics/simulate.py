@@ -10,7 +10,6 @@ lands), the second through burst and descent to the ground.
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -90,36 +89,6 @@ class _Segment:
         self.comp_index = comp_index  # indices into the full stack
 
 
-#: History buffers larger than this are not kept for the thread's next flight [float64 values].
-KEEP_BUFFER_VALUES = 4_000_000
-
-_buffers = threading.local()
-
-
-def _history_buffers(n_y: int, n_comp: int, rows: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """History buffers of at least ``rows`` rows for a body of ``n_comp``
-    components: views of this thread's flat buffers, kept from its last
-    flight (the service flies flights in threads; each reuses its own)."""
-    width_a = n_comp * L.NAUX
-    flat = getattr(_buffers, "flat", None)
-    if flat is None or min(flat[0].shape[0], flat[1].shape[0] // n_y, flat[2].shape[0] // width_a) < rows:
-        size = max(rows, 0 if flat is None else flat[0].shape[0])
-        flat = (np.empty(size), np.empty(size * n_y), np.empty(size * width_a))
-        _buffers.flat = flat
-    size = min(flat[0].shape[0], flat[1].shape[0] // n_y, flat[2].shape[0] // width_a)
-    return (
-        flat[0][:size],
-        flat[1][: size * n_y].reshape(size, n_y),
-        flat[2][: size * width_a].reshape(size, n_comp, L.NAUX),
-    )
-
-
-def _keep_buffers(t_h: FloatArray, y_h: FloatArray, a_h: FloatArray) -> None:
-    """Keep the buffers the kernel grew for this thread's next flight, unless they are too large."""
-    if t_h.size + y_h.size + a_h.size <= KEEP_BUFFER_VALUES:
-        _buffers.flat = (t_h, y_h.reshape(-1), a_h.reshape(-1))
-
-
 def _run(
     cfg: FloatArray,
     flags: IntArray,
@@ -137,9 +106,10 @@ def _run(
     """Fly one body from (t0, y0) to its end; its history at the sample times
     of the output of a body that started at ``t_origin`` (every ``interval``,
     and a minute after the origin: what :func:`_assemble` samples, besides the
-    events and the end) and around its events. ``rows_hint`` starts the
-    history in buffers of its own of that many rows (the tests' small buffers,
-    which the kernel grows as it goes) instead of the thread's."""
+    events and the end) and around its events. The history buffers are this
+    call's own (the service flies flights in threads), sized for the samples
+    up to ``t_end`` or ``rows_hint`` rows (the tests' small buffers); the
+    kernel grows them as it goes."""
     opts = opts.copy()
     opts[L.O_T_END] = t_end
     n_comp = cfg.shape[0]
@@ -148,12 +118,8 @@ def _run(
     inv_dz = 1.0 / env.spacing_m
     fl = flags.copy()
     n_ev = 16 + 2 * n_comp  # one burst and one opening per component, plus the rest
-    if rows_hint is None:
-        expected = int((t_end - t0) / interval)  # samples if the body flies to its end
-        t_h, y_h, a_h = _history_buffers(y0.shape[0], n_comp, min(expected, 4096) + 64)
-        given = t_h.shape[0]
-    else:
-        t_h, y_h, a_h = np.empty(rows_hint), np.empty((rows_hint, y0.shape[0])), np.empty((rows_hint, n_comp, L.NAUX))
+    rows = rows_hint or min(int((t_end - t0) / interval), 4096) + 64  # the samples if the body flies to its end
+    t_h, y_h, a_h = np.empty(rows), np.empty((rows, y0.shape[0])), np.empty((rows, n_comp, L.NAUX))
     ev_kind = np.empty(n_ev, np.int64)
     ev_time = np.empty(n_ev)
     ev_comp = np.empty(n_ev, np.int64)
@@ -178,26 +144,13 @@ def _run(
         ev_comp,
         ev_row,
     )
-    seg = _Segment(
-        cfg,
-        fl,
-        t_h[:nr].copy(),
-        y_h[:nr].copy(),
-        a_h[:nr].copy(),
-        ev_kind[:ne].copy(),
-        ev_time[:ne].copy(),
-        ev_comp[:ne].copy(),
-        ev_row[:ne].copy(),
-        status,
-        comp_index,
-    )
-    if rows_hint is None and t_h.shape[0] > given:
-        _keep_buffers(t_h, y_h, a_h)
     if status == L.ST_BUFFER_FULL:
         raise SimulationError(f"more events than the kernel records at t = {t_last:.1f} s")
     if status == L.ST_FAILED:
         raise SimulationError(f"integration failed at t = {t_last:.1f} s (state not finite or step too small)")
-    return seg
+    return _Segment(
+        cfg, fl, t_h[:nr], y_h[:nr], a_h[:nr], ev_kind[:ne], ev_time[:ne], ev_comp[:ne], ev_row[:ne], status, comp_index
+    )
 
 
 def _has_float_balloon(stack_components: Sequence[Component], flags: IntArray | None = None) -> bool:

@@ -1,5 +1,6 @@
-"""The kernel's history: stored at the output times, in buffers that grow and
-are reused per thread, with each step's event functions evaluated once.
+"""The kernel's history: stored at the output times, in each call's own
+buffers that the kernel grows, with each step's event functions evaluated
+once.
 
 Performance II changed how a flight is stored, not how it is flown: the
 metrics of these scenarios are compared with the values recorded before the
@@ -79,8 +80,8 @@ def test_the_output_interval_samples_the_same_flight(name, fine_s, coarse_s):
 
 
 def test_flights_in_threads_are_the_flights_flown_alone():
-    # Each thread keeps its own history buffers: flights flown at the same time in threads (as the service
-    # does) are the same as each flown alone.
+    # Flights flown at the same time in threads (as the service does; the kernel lets go of the GIL) are the
+    # same as each flown alone: every call has its own buffers.
     names = ["paper-exp1-dual", "weather-balloon-totex-1200", "nasa-zpb-ballast-night", "paper-exp2-single"]
     alone = {n: library.predict(n, thermal=False) for n in names}
     together: dict[str, list] = {n: [] for n in names}
