@@ -184,7 +184,7 @@ def get_trajectory(
 
 @router.get(
     "/simulations/{sim_id}/plot.png",
-    summary="Altitude, climb rate and distance against time",
+    summary="Map of the tracks and landings, altitude and climb rate against UTC, the verdict",
     response_class=Response,
     responses={
         **PNG,
