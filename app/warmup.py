@@ -10,7 +10,8 @@ and without the thermal model, a release into two bodies, a measured
 study points, the force balances and the climb to burst. Every compiled
 function called from Python is listed with its signatures at the end. Then
 it compiles the single-flight kernel ahead of time (:mod:`app.physics.aot`),
-which ``stratoplan simulate`` loads without numba.
+which ``stratoplan simulate`` loads without numba, and builds the
+land-or-sea index the verdict reads (:mod:`app.export.world`).
 """
 
 from __future__ import annotations
@@ -138,6 +139,10 @@ def main(ahead_of_time: bool = True) -> int:
     )
     if ahead_of_time:
         build_ahead_of_time()
+    # The land-or-sea check's index (a third of a second to build) is cached the same way.
+    from app.export import world
+
+    world.on_land(0.0, 0.0)
     return 0
 
 

@@ -20,3 +20,50 @@ def test_cornwall_has_its_coast_where_the_map_says():
     points = np.concatenate(near)
     dist_km = np.hypot((points[:, 0] + 5.327) * 111.2 * np.cos(np.radians(50.218)), (points[:, 1] - 50.218) * 111.2)
     assert 1.0 < dist_km.min() < 8.0
+
+
+# Points whose side of the coast no map scale can blur: each is over 10 km
+# from the shore (or, for the Caspian, a 120 km stretch of inland sea that
+# Natural Earth's land polygons leave as water).
+LAND = {
+    "London": (-0.12, 51.5),
+    "Esrange, Kiruna": (21.1, 67.9),
+    "Deer Trail, Colorado (EOSS-357)": (-104.04, 39.6),
+    "Chukotka, west of 180 deg": (-175.0, 66.5),
+    "Chukotka, east of 180 deg": (175.0, 67.0),
+    "Antarctic plateau": (0.0, -80.0),
+    "Greenland ice sheet": (-40.0, 72.0),
+    "Lake Superior (a lake is land)": (-87.5, 47.7),
+}
+SEA = {
+    "North Sea off Norfolk": (2.1, 52.8),
+    "mid-Atlantic": (-30.0, 40.0),
+    "Southern Ocean": (0.0, -60.0),
+    "Caspian Sea": (51.0, 42.0),
+    "Bristol Channel": (-4.0, 51.3),
+    "North Pole": (0.0, 89.9),
+    "Pacific on the antimeridian": (180.0, 0.0),
+    "Pacific at -180 deg": (-180.0, 30.0),
+}
+
+
+def test_land_and_sea_are_told_apart_across_the_antimeridian_and_at_the_poles():
+    from app.export.world import on_land
+
+    wrong = {k: p for k, p in LAND.items() if not on_land(*p)} | {k: p for k, p in SEA.items() if on_land(*p)}
+    assert not wrong
+    # the same point in 0..360 longitudes
+    assert on_land(360.0 - 104.04, 39.6) and not on_land(360.0 - 30.0, 40.0)
+
+
+def test_the_coast_distance_is_the_map_s():
+    from app.export.world import coast_distance_m
+
+    # Camborne lies about 5 km from the north Cornish coast (Portreath, 50.26 N
+    # 5.29 W, is 5.3 km away); the 1:50m coast is good to about a kilometre.
+    assert 3_000 < coast_distance_m(-5.327, 50.218) < 8_000
+    # Norwich (52.63 N, 1.30 E) is about 30 km from the sea at Great Yarmouth
+    # and Cromer.
+    assert 20_000 < coast_distance_m(1.30, 52.63) < 40_000
+    # Deer Trail is over 1000 km from any coast: beyond the search's 500 km.
+    assert coast_distance_m(-104.04, 39.6) is None

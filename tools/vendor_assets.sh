@@ -1,6 +1,6 @@
 #!/bin/sh
 # Refresh the front-end assets the service ships (app/api/static/vendor) and
-# the offline map layer (app/export/data/world-50m.json) from pinned npm
+# the offline map layers (app/export/data/world-50m.json, land-50m.json) from pinned npm
 # packages. Run from the repository root; needs node and npm, once, by a
 # developer: the product never downloads anything at run time.
 set -e
@@ -21,6 +21,7 @@ sed -i 's#/\*\# sourceMappingURL=[^*]*\*/##' "$v/swagger-ui/swagger-ui.css"
 # ReDoc's sidebar footer loads its logo from cdn.redoc.ly; an empty data URL
 # fails to load, and ReDoc then hides the image: no request leaves the host.
 sed -i 's#https://cdn.redoc.ly/redoc/logo-mini.svg#data:,#' "$v/redoc/redoc.standalone.js"
+cp "$n/world-atlas/land-50m.json" app/export/data/land-50m.json
 printf 'swagger-ui-dist %s\nredoc %s\nleaflet %s\nworld-atlas %s\n' "$SWAGGER_UI" "$REDOC" "$LEAFLET" "$WORLD_ATLAS" > "$v/VERSIONS"
 python3 tools/world_lines.py "$n/world-atlas/countries-50m.json"
 rm -rf "$work"

@@ -11,18 +11,18 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from app.export.world import topology_arcs  # noqa: E402
+
 OUT = Path(__file__).resolve().parents[1] / "app" / "export" / "data" / "world-50m.json"
 
 
 def arcs_as_lines(topology: dict) -> list[list[list[float]]]:
-    (sx, sy), (tx, ty) = topology["transform"]["scale"], topology["transform"]["translate"]
     lines = []
-    for arc in topology["arcs"]:
-        x = y = 0
-        line = []
-        for dx, dy in arc:  # quantized, delta-encoded (TopoJSON spec 2.1.4)
-            x, y = x + dx, y + dy
-            point = [round(x * sx + tx, 3), round(y * sy + ty, 3)]
+    for arc in topology_arcs(topology):
+        line: list[list[float]] = []
+        for x, y in arc:
+            point = [round(float(x), 3), round(float(y), 3)]
             if not line or point != line[-1]:
                 line.append(point)
         if len(line) > 1:

@@ -557,6 +557,21 @@ class Criteria(Strict):
         description="bursts: a latex flight (no zero-pressure balloon) must burst; false for a floater flown on purpose",
         examples=[True],
     )
+    max_launch_wind_m_s: float | None = Field(
+        None,
+        gt=0,
+        le=MAX_WIND_M_S,
+        description="launch_wind: strongest acceptable wind at the launch site's elevation in the air the flight "
+        "flies (the sounding's or the plan's lowest winds) [m/s]; null: not checked",
+        examples=[8.0],
+    )
+    require_landing_on_land: StrictBool = Field(
+        True,
+        description="lands_on_land: every body that lands within the simulation must come down on land (Natural "
+        "Earth 1:50m coastlines, good to about a kilometre; lakes count as land); false for a flight that is not "
+        "recovered (a radiosonde) or is recovered at sea",
+        examples=[True],
+    )
     ground_station: GroundStation | None = Field(None, description="Must stay in view of the balloon until float")
     keep_out_zones: list[KeepOutZone] = Field(default_factory=list, description="No body may land inside these")
     max_extrapolation_m: float | None = Field(

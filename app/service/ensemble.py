@@ -335,6 +335,8 @@ FAILURE_EXPLANATIONS = {
     "stays_aloft": "{share} of members came down, or were coming down, before options.float_hold_s ended",
     "min_night_altitude_m": "{share} of members sank below min_night_altitude_m at night",
     "bursts": "the latex balloon did not burst in {share} of members",
+    "lands_on_land": "{share} of members came down at sea, or were still coming down when the simulation stopped",
+    "launch_wind": "the wind at the launch site was over the limit in {share} of members",
     "sounding_surface": "the launch lies below the sounding's lowest level (every member)",
     "sounding_top": "{share} of members climbed too far above the sounding's top",
     "sounding_wind_top": "{share} of members climbed too far above the sounding's highest wind",

@@ -4,6 +4,7 @@ CLI and the API share."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,6 +43,7 @@ from app.physics.system import (
 from app.physics.thermal import FILM_MATERIALS, RadiationEnvironment
 from app.schemas import plan as S
 from app.service.verdict import evaluate
+from app.soundings.model import WIND_WARN_M_S
 
 
 def build_environment(plan: S.LaunchPlan) -> Environment:
@@ -401,8 +403,34 @@ def run_plan(
     metrics = fm.to_dict()
     verdict = evaluate(metrics, plan, result.lifted_off, result, env)
     metrics.update(clock_times(metrics, system.launch_time_unix_s))
-    all_warnings = (*warnings, *result.warnings, *fm.warnings, *_ascent_rate_warnings(plan, metrics))
+    all_warnings = (
+        *warnings,
+        *([] if environment is not None else _plan_wind_warnings(plan)),
+        *result.warnings,
+        *fm.warnings,
+        *_ascent_rate_warnings(plan, metrics),
+    )
     return Prediction(plan, system, result, metrics, all_warnings, verdict)
+
+
+def _plan_wind_warnings(plan: S.LaunchPlan) -> list[str]:
+    """The plan's own winds get the check a sounding's get on reading."""
+    atmosphere = plan.atmosphere
+    winds = []
+    for level in (*atmosphere.wind, *(atmosphere.levels or ())):
+        if level.speed_m_s is not None:
+            winds.append((level.altitude_m, level.speed_m_s))
+        elif level.u_m_s is not None and level.v_m_s is not None:
+            winds.append((level.altitude_m, math.hypot(level.u_m_s, level.v_m_s)))
+    strong = [(z, w) for z, w in winds if w > WIND_WARN_M_S]
+    if not strong:
+        return []
+    z, w = max(strong, key=lambda zw: zw[1])
+    where = "" if z is None else f" at {z:.0f} m"
+    return [
+        f"plan: wind over {WIND_WARN_M_S:.0f} m/s at {len(strong)} level(s) (max {w:.1f} m/s{where}): "
+        "check atmosphere.wind's units and levels"
+    ]
 
 
 def locate(data: dict, path: str, field: str) -> tuple[dict, str]:

@@ -201,6 +201,20 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
         )
     if result is not None and c.ground_station is not None:
         rows.extend(_ground_station(result, metrics, c.ground_station))
+    if c.max_launch_wind_m_s is not None and environment is not None:
+        u, v = environment.wind_at(plan.launch_site.elevation_m)
+        rows.append(
+            _row(
+                "launch_wind",
+                float(math.hypot(float(u), float(v))),
+                c.max_launch_wind_m_s,
+                "m/s",
+                "the wind at the launch site's elevation in the air the flight flies (a sounding's is the wind "
+                "when it was made): check it against the site's own anemometer before the launch",
+            )
+        )
+    if result is not None and c.require_landing_on_land and lifted_off:
+        rows.append(_lands_on_land(result))
     if result is not None:
         for zone in c.keep_out_zones:
             rows.append(_keep_out(result, zone))
@@ -392,6 +406,59 @@ _LANDING_UNKNOWN = {
     "time_limit": "options.max_duration_s ran out",
     "above_table": "it climbed above the atmosphere table",
 }
+
+
+def _lands_on_land(result) -> dict:
+    """Every landing on land; the margin is the worst landing's distance to the
+    coast [m], positive inland. A body the simulation stopped above the ground
+    before it landed (its time limit, the top of the air table) may come down
+    anywhere: it fails, as in a keep-out zone."""
+    from app.export.world import coast_distance_m, on_land
+
+    worst, worst_key = None, None  # (body, on land, signed coast distance or None)
+    for e in result.events:
+        if e.kind != "landing":
+            continue
+        land = on_land(e.longitude_deg, e.latitude_deg)
+        d = coast_distance_m(e.longitude_deg, e.latitude_deg)
+        signed = None if d is None else (d if land else -d)
+        # worst first: at sea before on land, then farthest out to sea or nearest the coast
+        key = (land, (math.inf if land else -math.inf) if signed is None else signed)
+        if worst_key is None or key < worst_key:
+            worst, worst_key = (e.body, land, signed), key
+    unknown = [(b.name, _LANDING_UNKNOWN[b.end_reason]) for b in result.bodies if b.end_reason in _LANDING_UNKNOWN]
+    if worst is None:
+        value = "no body lands within the simulation"
+    else:
+        where = "on land" if worst[1] else "at sea"
+        far = (
+            "over 500 km from the coast"
+            if worst[2] is None
+            else f"{abs(worst[2]) / 1000.0:.1f} km {'inland' if worst[1] else 'offshore'}"
+        )
+        value = f"{worst[0]} lands {where}, {far}"
+    row = {
+        "name": "lands_on_land",
+        "value": value,
+        "threshold": "on land",
+        "margin": None if worst is None else worst[2],
+        "unit": "m",
+        "ok": worst is None or bool(worst[1]),
+        "detail": "every landing within the simulation must be on land (Natural Earth 1:50m coastlines, good to "
+        "about a kilometre; lakes count as land): a flight not recovered, or recovered at sea, sets "
+        "criteria.require_landing_on_land false",
+    }
+    if unknown:
+        row.update(
+            value=("" if worst is None else value + "; ")
+            + ", ".join(name for name, _ in unknown)
+            + ": landing not predicted",
+            ok=False,
+            detail="the simulation stopped before it landed ("
+            + "; ".join(f"{name}: {why}" for name, why in unknown)
+            + "), so it may come down at sea",
+        )
+    return row
 
 
 def _keep_out(result, zone) -> dict:

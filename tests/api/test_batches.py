@@ -46,7 +46,11 @@ def test_ensemble_runs_as_chunks_and_reports_its_distribution(env):
     done = client.get(r.headers["location"]).json()
     assert done["status"] == "succeeded" and done["progress"] == 1.0
     ens = done["ensemble"]
-    assert ens["members"] == 12 and ens["seed"] == 3 and ens["p_go"] == 1.0
+    # The nominal flight lands 9 km from the Suffolk coast; a third of the
+    # members drift past it into the North Sea, and that alone fails them.
+    assert ens["members"] == 12 and ens["seed"] == 3 and 0.5 < ens["p_go"] < 1.0
+    assert set(ens["criteria_failure_share"]) == {"lands_on_land"}
+    assert ens["criteria_failure_share"]["lands_on_land"] == pytest.approx(1.0 - ens["p_go"])
     burst = ens["metrics"]["burst_altitude_m"]
     assert burst["count"] == 12 and burst["std"] > 0 and burst["p5"] <= burst["p50"] <= burst["p95"]
     kinds = {(f["properties"]["point"], f["properties"]["sigma"]) for f in ens["dispersion"]["features"]}
@@ -55,7 +59,10 @@ def test_ensemble_runs_as_chunks_and_reports_its_distribution(env):
     small = client.get(f"{r.headers['location']}?points=false").json()["ensemble"]
     assert "points" not in small and small["dispersion"] == ens["dispersion"]
     # The nominal flight is there too: its metrics, verdict and trajectory.
-    assert done["verdict"]["verdict"] == "GO" and done["metrics"]["burst_altitude_m"] > 30_000
+    assert (
+        done["verdict"]["failed"] == ["p_go"] and done["verdict"]["member_failures"][0]["criterion"] == "lands_on_land"
+    )
+    assert done["metrics"]["burst_altitude_m"] > 30_000
     assert client.get(f"/v1/simulations/{sim['id']}/trajectory?format=geojson").status_code == 200
     # Chunks are internal: neither listed nor addressable as simulations.
     listed = client.get("/v1/simulations").json()["items"]

@@ -22,6 +22,11 @@ from app.service import plans as P
 
 EXP1 = scenarios.load_plan("paper-exp1-dual")
 TOTEX = scenarios.load_plan("weather-balloon-totex-1200")
+# The same flight judged without the land-or-sea check: its nominal landing is
+# 9 km from the Suffolk coast, and the spread carries some members out to sea.
+TOTEX_ANYWHERE = TOTEX.model_copy(
+    update={"criteria": TOTEX.criteria.model_copy(update={"require_landing_on_land": False})}
+)
 ORIGIN = (TOTEX.launch_site.longitude_deg, TOTEX.launch_site.latitude_deg)
 
 
@@ -87,9 +92,9 @@ def test_same_seed_same_members_whatever_the_chunking():
 
 def test_p_go_is_one_and_zero_far_inside_and_outside_the_criteria():
     spec = EnsembleSpec(members=8, seed=2)
-    inside = E.run_ensemble(TOTEX, spec, thermal=False)
+    inside = E.run_ensemble(TOTEX_ANYWHERE, spec, thermal=False)
     assert inside["p_go"] == 1.0 and inside["criteria_failure_share"] == {}
-    data = TOTEX.model_dump(mode="json")
+    data = TOTEX_ANYWHERE.model_dump(mode="json")
     # No latex balloon can reach a float window 60-61 km, and a 1 h landing
     # radius around the site is kept out: every member fails both.
     data["criteria"]["float_altitude_min_m"] = 60_000.0
@@ -171,7 +176,7 @@ def test_a_member_the_integrator_cannot_fly_is_a_failed_member_not_a_failed_ense
         return real(system, env, options, sun)
 
     monkeypatch.setattr(E, "simulate", flaky)
-    s = E.run_ensemble(TOTEX, EnsembleSpec(members=8, seed=1), thermal=False)
+    s = E.run_ensemble(TOTEX_ANYWHERE, EnsembleSpec(members=8, seed=1), thermal=False)
     late = s["criteria_failure_share"]["simulation_failed"]
     assert 0 < late < 1 and s["p_go"] == pytest.approx(1 - late)
     assert s["metrics"]["burst_altitude_m"]["count"] == round(8 * (1 - late))

@@ -114,7 +114,8 @@ def test_a_sounding_whose_winds_stop_low_is_no_go_on_its_wind_top():
     here = {"thermal": False, "launch_time_utc": "2012-06-22T11:30:00Z", "launch_site": CAMBORNE}
     p = library.predict(TOTEX, sounding=cut, **here)
     rows = {r["name"]: r for r in p.verdict["criteria"]}
-    assert p.verdict["failed"] == ["sounding_wind_top"] and rows["sounding_top"]["ok"]
+    # (held above 10 km, the west wind carries it out over the Channel: lands_on_land fails too)
+    assert set(p.verdict["failed"]) - {"lands_on_land"} == {"sounding_wind_top"} and rows["sounding_top"]["ok"]
     row = rows["sounding_wind_top"]
     assert row["value"] > 20_000.0 and "highest wind (99" in row["detail"] and "held" in row["detail"], row
     # Winds that end 500 m below the top, as a sounding's often do, are no finding.

@@ -118,7 +118,7 @@ def test_a_body_still_coming_down_when_the_simulation_stops_fails_every_keep_out
             c["canopy_area_m2"] = 3000.0
     d["options"]["max_duration_s"] = 6 * 3600.0
     far = {"name": "far", "circle": {"latitude_deg": -40.0, "longitude_deg": 100.0, "radius_m": 5000}}
-    d["criteria"] = {"keep_out_zones": [far]}
+    d["criteria"] = {"keep_out_zones": [far], "require_landing_on_land": False}
     plan = parse_plan(json.dumps(d))
     v, pred = _verdict(plan)
     assert pred.result.body("payload").end_reason == "time_limit"
@@ -126,8 +126,12 @@ def test_a_body_still_coming_down_when_the_simulation_stops_fails_every_keep_out
     row = {r["name"]: r for r in v["criteria"]}["keep_out:far"]
     assert v["verdict"] == "NO-GO" and v["failed"] == ["keep_out:far"]
     assert row["value"] == "payload: landing not predicted" and "max_duration_s" in row["detail"]
-    # Without the zone nothing else fails: it is the unknown landing alone.
+    # Without the zone, only the land-or-sea check fails, on the same unknown landing.
     d["criteria"] = {}
+    v, _ = _verdict(parse_plan(json.dumps(d)))
+    row = {r["name"]: r for r in v["criteria"]}["lands_on_land"]
+    assert v["failed"] == ["lands_on_land"] and "may come down at sea" in row["detail"]
+    d["criteria"] = {"require_landing_on_land": False}
     assert _verdict(parse_plan(json.dumps(d)))[0]["verdict"] == "GO"
 
 
@@ -295,3 +299,48 @@ def test_a_run_stopped_in_a_later_night_is_judged_on_that_night_s_own_loss():
     row = {r["name"]: r for r in pred.verdict["criteria"]}["survives_the_night"]
     assert pred.verdict["verdict"] == "GO" and row["ok"] and "not checked" in row["detail"]
     assert any("before sunrise" in w for w in pred.warnings)  # the lowest night, followed to its sunrise
+
+
+def _launched_to_land_at(lon_deg: float, lat_deg: float, **criteria):
+    """The Totex plan moved so that its payload lands near (lon, lat): its winds
+    are the plan's own profile, so the drift does not depend on the site."""
+    _, pred = _verdict(_plan())
+    land = pred.result.first_event("landing")
+    d = json.loads(_plan(**criteria).model_dump_json())
+    d["launch_site"]["latitude_deg"] += lat_deg - land.latitude_deg
+    d["launch_site"]["longitude_deg"] += lon_deg - land.longitude_deg
+    return parse_plan(json.dumps(d))
+
+
+def test_a_landing_at_sea_is_no_go_unless_the_plan_allows_it():
+    # A Norfolk launch whose payload comes down 25-30 km off the coast in the
+    # North Sea (Natural Earth 1:50m): lost for a crew that recovers it.
+    plan = _launched_to_land_at(2.1, 52.8)
+    v, pred = _verdict(plan)
+    row = {r["name"]: r for r in v["criteria"]}["lands_on_land"]
+    assert v["verdict"] == "NO-GO" and v["failed"] == ["lands_on_land"]
+    assert row["value"].startswith("payload lands at sea") and "offshore" in row["value"]
+    assert -40_000 < row["margin"] < -15_000
+    assert "require_landing_on_land" in row["detail"]
+    allowed, _ = _verdict(_launched_to_land_at(2.1, 52.8, require_landing_on_land=False))
+    assert allowed["verdict"] == "GO" and "lands_on_land" not in {r["name"] for r in allowed["criteria"]}
+    # The same flight landing inland, near Norwich, passes with its margin inland.
+    inland, _ = _verdict(_launched_to_land_at(1.3, 52.63))
+    row = {r["name"]: r for r in inland["criteria"]}["lands_on_land"]
+    assert inland["verdict"] == "GO" and 15_000 < row["margin"] < 45_000 and "inland" in row["value"]
+
+
+def test_a_launch_wind_over_the_limit_is_no_go_and_a_plan_s_gale_is_warned():
+    # The review's case: a 150 m/s wind from the ground up was a GO with no word.
+    d = json.loads(_plan(max_launch_wind_m_s=8.0, require_landing_on_land=False).model_dump_json())
+    d["atmosphere"]["wind"] = [{"altitude_m": 0.0, "speed_m_s": 150.0, "direction_deg": 270.0}]
+    plan = parse_plan(json.dumps(d))
+    pred = plans.run_plan(plan, thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["launch_wind"]
+    assert pred.verdict["failed"] == ["launch_wind"]
+    assert row["value"] == pytest.approx(150.0) and row["margin"] == pytest.approx(-142.0) and row["unit"] == "m/s"
+    assert any(w.startswith("plan: wind over 60 m/s at 1 level(s) (max 150.0 m/s at 0 m)") for w in pred.warnings)
+    # The bundled plan's own winds (3 m/s at the ground) pass and warn of nothing.
+    calm = plans.run_plan(_plan(max_launch_wind_m_s=8.0), thermal=False)
+    row = {r["name"]: r for r in calm.verdict["criteria"]}["launch_wind"]
+    assert row["ok"] and row["value"] < 8.0 and not any("wind over" in w for w in calm.warnings)
