@@ -8,6 +8,28 @@ x-app: &app
   build: .
   environment:
     STRATOPLAN_DATABASE_URL: ${STRATOPLAN_DATABASE_URL:-sqlite:////srv/stratoplan/var/stratoplan.db}
+    # The rest of the README's settings (no value: passed on from the shell or .env when set there, else unset).
+    STRATOPLAN_API_KEYS:
+    STRATOPLAN_ADMIN_KEYS:
+    STRATOPLAN_CORS_ORIGINS:
+    STRATOPLAN_RATE_LIMIT_PER_MINUTE:
+    STRATOPLAN_RATE_LIMIT_SCOPE:
+    STRATOPLAN_RETENTION_DAYS:
+    STRATOPLAN_TILE_URL:
+    STRATOPLAN_TILE_ATTRIBUTION:
+    STRATOPLAN_MAX_BODY_BYTES:
+    STRATOPLAN_LEASE_S:
+    STRATOPLAN_MAX_ATTEMPTS:
+    STRATOPLAN_SQLITE_BUSY_TIMEOUT_S:
+    STRATOPLAN_LOG_LEVEL:
+    STRATOPLAN_LOG_FORMAT:
+    STRATOPLAN_WEBHOOK_SECRET:
+    STRATOPLAN_WEBHOOK_TIMEOUT_S:
+    STRATOPLAN_WEBHOOK_MAX_ATTEMPTS:
+    STRATOPLAN_SOUNDING_DIR:
+    STRATOPLAN_SOUNDING_DIR_OWNER:
+    STRATOPLAN_SOUNDING_DIR_SCAN_S:
+    STRATOPLAN_SOUNDING_URL_TEMPLATE:
   volumes:
     - var:/srv/stratoplan/var
 
@@ -28,7 +50,9 @@ services:
     command: ["api"]
     restart: unless-stopped
     ports:
-      - "8000:8000"
+      # This host only unless STRATOPLAN_PUBLISH says otherwise (0.0.0.0:8000 for the field's network;
+      # then set STRATOPLAN_API_KEYS).
+      - "${STRATOPLAN_PUBLISH:-127.0.0.1:8000}:8000"
     depends_on:
       migrate:
         condition: service_completed_successfully
@@ -78,7 +102,9 @@ services:
     volumes:
       - pgdata:/var/lib/postgresql/data
     healthcheck:
-      test: ["CMD-SHELL", "pg_isready -U stratoplan -d stratoplan"]
+      # Over TCP: on a fresh volume the image's set-up server listens on its Unix socket only, and
+      # pg_isready without -h would pass before migrate can connect.
+      test: ["CMD-SHELL", "pg_isready -h 127.0.0.1 -U stratoplan -d stratoplan"]
       interval: 2s
       timeout: 3s
       retries: 30

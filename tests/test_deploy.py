@@ -178,7 +178,21 @@ def test_compose_runs_migrate_once_then_api_and_worker():
 
 def test_migrate_waits_for_a_healthy_postgres_only_with_the_profile():
     assert SERVICES["migrate"]["depends_on"] == {"postgres": {"condition": "service_healthy", "required": False}}
-    assert "pg_isready" in " ".join(SERVICES["postgres"]["healthcheck"]["test"])
+    # over TCP: a fresh volume's set-up server listens on the Unix socket only, which
+    # pg_isready without -h reaches before migrate can connect (docker-library/postgres#880)
+    assert "pg_isready -h 127.0.0.1" in " ".join(SERVICES["postgres"]["healthcheck"]["test"])
+
+
+def test_every_setting_reaches_the_containers_and_the_api_is_local_unless_published():
+    from app.settings import Settings
+
+    wanted = {f"STRATOPLAN_{name.upper()}" for name in Settings.model_fields} - {"STRATOPLAN_HOST", "STRATOPLAN_PORT"}
+    for name in APP_SERVICES:
+        env = SERVICES[name]["environment"]
+        assert set(env) == wanted, name
+        # no value: passed on from the shell when set there, unset in the container otherwise
+        assert all(env[k] is None for k in wanted - {"STRATOPLAN_DATABASE_URL"}), name
+    assert SERVICES["api"]["ports"] == ["${STRATOPLAN_PUBLISH:-127.0.0.1:8000}:8000"]
 
 
 @pytest.mark.parametrize("name", ["api", "worker", "postgres"])
