@@ -565,6 +565,13 @@ class Criteria(Strict):
         "flies (the sounding's or the plan's lowest winds) [m/s]; null: not checked",
         examples=[8.0],
     )
+    max_landing_speed_m_s: float | None = Field(
+        None,
+        gt=0,
+        le=1000.0,
+        description="landing_speed: fastest acceptable descent rate of any body as it lands [m/s]; null: not checked",
+        examples=[6.0],
+    )
     require_landing_on_land: StrictBool = Field(
         True,
         description="lands_on_land: every body that lands within the simulation must come down on land (Natural "

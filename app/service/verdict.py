@@ -213,6 +213,8 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
                 "when it was made): check it against the site's own anemometer before the launch",
             )
         )
+    if c.max_landing_speed_m_s is not None and result is not None and lifted_off:
+        rows.append(_landing_speed(result, c.max_landing_speed_m_s))
     if result is not None and c.require_landing_on_land and lifted_off:
         rows.append(_lands_on_land(result))
     if result is not None:
@@ -406,6 +408,31 @@ _LANDING_UNKNOWN = {
     "time_limit": "options.max_duration_s ran out",
     "above_table": "it climbed above the atmosphere table",
 }
+
+
+def _landing_speed(result, limit_m_s: float) -> dict:
+    """The fastest touchdown of any body; a body still in the air when the
+    simulation stops has no landing to judge (lands_on_land and the keep-out
+    zones fail it)."""
+    landings = [e for e in result.events if e.kind == "landing"]
+    if not landings:
+        return {
+            "name": "landing_speed",
+            "value": None,
+            "threshold": limit_m_s,
+            "margin": None,
+            "unit": "m/s",
+            "ok": True,
+            "detail": "no body lands within the simulation",
+        }
+    fastest = max(landings, key=lambda e: abs(e.vertical_speed_m_s))
+    return _row(
+        "landing_speed",
+        abs(float(fastest.vertical_speed_m_s)),
+        limit_m_s,
+        "m/s",
+        f"the fastest landing is {fastest.body}'s, its descent rate as it reaches the ground",
+    )
 
 
 def _lands_on_land(result) -> dict:

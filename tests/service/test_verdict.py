@@ -344,3 +344,17 @@ def test_a_launch_wind_over_the_limit_is_no_go_and_a_plan_s_gale_is_warned():
     calm = plans.run_plan(_plan(max_launch_wind_m_s=8.0), thermal=False)
     row = {r["name"]: r for r in calm.verdict["criteria"]}["launch_wind"]
     assert row["ok"] and row["value"] < 8.0 and not any("wind over" in w for w in calm.warnings)
+
+
+def test_a_payload_falling_without_its_parachute_fails_the_landing_speed():
+    # The review's case: no parachute, a 10.9 m/s touchdown, and a GO. Under the
+    # bundled 1 m2 canopy (Cd 1.5) the 1.1 kg payload lands at about
+    # sqrt(2 m g / (rho Cd A)) = sqrt(2 * 1.1 * 9.81 / (1.2 * 1.5 * 1.0)) = 3.5 m/s.
+    slow = plans.run_plan(_plan(max_landing_speed_m_s=6.0), thermal=False)
+    row = {r["name"]: r for r in slow.verdict["criteria"]}["landing_speed"]
+    assert row["ok"] and 2.5 < row["value"] < 5.0 and "payload" in row["detail"]
+    d = json.loads(_plan(max_landing_speed_m_s=6.0).model_dump_json())
+    d["stack"] = [c for c in d["stack"] if c["type"] != "parachute"]
+    fast = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
+    row = {r["name"]: r for r in fast.verdict["criteria"]}["landing_speed"]
+    assert "landing_speed" in fast.verdict["failed"] and row["value"] > 8.0 and row["margin"] < 0
