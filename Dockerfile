@@ -13,8 +13,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 WORKDIR /srv/stratoplan
 # The exact versions and hashes first (psycopg for PostgreSQL included), in a layer of their own
 # that a change to the code does not rebuild; then the project alone.
-COPY requirements.lock ./
-RUN pip install --no-deps --require-hashes -r requirements.lock
+COPY requirements.lock requirements-build.lock ./
+RUN pip install --no-deps --require-hashes -r requirements.lock -r requirements-build.lock
 
 # The ahead-of-time kernel the CLI's simulate loads, built in a stage of its own: numba.pycc checks for C and
 # C++ compilers before it builds, and they stay here (their layer comes before the code, so a code change
@@ -42,7 +42,8 @@ COPY --from=aot /tmp/numba-cache /tmp/numba-cache
 # The warm-up flies a few plans so numba compiles every kernel into the image's cache (it finds the
 # ahead-of-time kernel from the aot stage there and keeps it; the check after it fails the image if that
 # does not load); compileall writes the bytecode PYTHONDONTWRITEBYTECODE keeps Python from writing at run time.
-RUN pip install --no-deps -e . \
+# --no-build-isolation: build with the pinned setuptools above rather than fetch an unpinned one.
+RUN pip install --no-deps --no-build-isolation --no-index -e . \
  && pip check \
  && python -m app.warmup \
  && python -c "import sys; from app.physics import aot; sys.exit(aot.load() is None)" \

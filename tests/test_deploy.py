@@ -71,11 +71,21 @@ def test_dockerfile_installs_the_lock_file_then_the_project_alone():
     assert m, base
     assert f"with Python {m[1]}\n" in LOCK_FILE.read_text()
     lines = [line.strip() for line in text.splitlines()]
-    copy_lock = lines.index("COPY requirements.lock ./")
-    install_lock = lines.index("RUN pip install --no-deps --require-hashes -r requirements.lock")
+    copy_lock = lines.index("COPY requirements.lock requirements-build.lock ./")
+    install_lock = lines.index(
+        "RUN pip install --no-deps --require-hashes -r requirements.lock -r requirements-build.lock"
+    )
     copy_app = lines.index("COPY app ./app")
     assert copy_lock < install_lock < copy_app  # the dependency layer outlives code changes
-    assert re.search(r"RUN pip install --no-deps -e \. \\\n \&\& pip check \\\n \&\& python -m app\.warmup", text)
+    # The project alone, built with the pinned setuptools: nothing unpinned is fetched.
+    assert re.search(
+        r"RUN pip install --no-deps --no-build-isolation --no-index -e \. \\\n \&\& pip check \\\n"
+        r" \&\& python -m app\.warmup",
+        text,
+    )
+    build = (ROOT / "requirements-build.lock").read_text()
+    pin = re.search(r"^setuptools==(\d+)\.\S+ \\\n\s+--hash=sha256:[0-9a-f]{64}$", build, re.M)
+    assert pin and int(pin[1]) >= 68, build  # pyproject.toml's build-system asks for >=68
     # Bytecode, which the image's PYTHONDONTWRITEBYTECODE=1 keeps Python from writing at run time.
     assert "&& python -m compileall -q app" in text
 
@@ -112,7 +122,7 @@ def test_the_image_warms_the_kernels_every_entry_point_loads():
     text = (ROOT / "Dockerfile").read_text()
     env = re.search(r"^ENV (.*?)\n\n", text, re.M | re.S)[1]
     assert "NUMBA_CPU_NAME=generic" in env and "NUMBA_CACHE_DIR=" in env
-    assert "pip install --no-deps -e ." in text and "WORKDIR /srv/stratoplan" in text
+    assert "pip install --no-deps --no-build-isolation --no-index -e ." in text and "WORKDIR /srv/stratoplan" in text
 
 
 # ---- requirements.lock and make ---------------------------------------------------------------
