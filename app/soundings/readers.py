@@ -209,6 +209,12 @@ def read_uwyo_text_list(text: str, source: str = "sounding") -> Sounding:
             raise SoundingError(i + 1, f"more columns than the header's {len(names)}", source)
         rows.append((i + 1, ln))
         end = i + 1
+    warnings: list[str] = []
+    if rows and rows[-1][0] == len(lines) and not text.endswith("\n"):
+        # The table runs to the end of a file that does not end its last line: a
+        # download cut short, whose last row may be a fragment ("  37" read as 37 hPa).
+        warnings.append(f"line {rows[-1][0]}: the file ends in the middle of this row (truncated?): left out")
+        rows.pop()
     if not rows:
         raise SoundingError(start + 1, "no levels", source)
     col = {n: k for k, n in enumerate(names)}
@@ -263,7 +269,7 @@ def read_uwyo_text_list(text: str, source: str = "sounding") -> Sounding:
         column("DWPT", 1.0, 273.15),
         column("SKNT", KNOT),
         column("DRCT"),
-        [],
+        warnings,
         source,
         lines=[n for n, _ in rows],
     )
@@ -424,6 +430,18 @@ def read_igra2(text: str, source: str = "sounding", when: datetime | None = None
     else:
         target = when if when.tzinfo else when.replace(tzinfo=UTC)
         b = min(usable, key=lambda x: abs((x["time"] - target).total_seconds()))
+    # Every IGRA2 data line runs to column 51 (WSPD is right-aligned, -9999 when
+    # missing), so a shorter one is cut: the last line of a truncated download.
+    rows = b["rows"]
+    short = [n for n, ln in rows if len(ln.rstrip("\n")) < 51]
+    if short:
+        if short != [rows[-1][0]] or rows[-1][0] != max(j + 1 for j, ln in enumerate(lines) if ln.strip()):
+            raise SoundingError(short[0], "an IGRA2 data line shorter than 51 characters (cut?)", source)
+        warnings.append(f"line {short[0]}: the file ends in the middle of this level (truncated?): left out")
+        rows = rows[:-1]
+        if not rows:
+            raise SoundingError(short[0], "no complete level in the sounding", source)
+        b["rows"] = rows
     if len(b["rows"]) != b["numlev"]:
         warnings.append(f"line {b['line'] + 1}: header says {b['numlev']} levels, found {len(b['rows'])}")
     cols = []

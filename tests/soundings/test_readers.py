@@ -413,3 +413,26 @@ def test_a_uwyo_list_reads_a_column_at_once_and_still_names_a_bad_cell():
         with pytest.raises(SoundingError) as exc:
             with_cell(column, cell)
         assert exc.value.line == first + 1 and reason in exc.value.reason
+
+
+@needs_data
+def test_a_file_cut_in_the_middle_of_its_last_row_leaves_the_fragment_out():
+    # A Wyoming list cut at 5000 bytes ends "  37": read as a 37 hPa level, it
+    # put the top at 23.9 km; cut at the row's start, the same file's top is 7.4 km.
+    full = (DATA / "sp.sounding").read_bytes()
+    cut = read_sounding(full[:5000], source="cut")
+    clean = read_sounding(full[: full.rindex(b"\n", 0, 5000) + 1], source="clean")
+    assert cut.level_count == clean.level_count and cut.height_m.max() == clean.height_m.max() < 8000.0
+    assert any("line 66: the file ends in the middle of this row" in w for w in cut.warnings)
+    assert not any("ends in the middle" in w for w in clean.warnings)
+    # IGRA2 cut at 3000 bytes: a 13 Pa fragment put the top at 62 km.
+    igra = (DATA / "USM00070026-data.txt").read_bytes()
+    cut = read_sounding(igra[:3000], source="cut")
+    assert cut.height_m.max() < 30_000.0 and any("line 57: the file ends in the middle" in w for w in cut.warnings)
+    # A short IGRA2 line inside the file is an error naming it, not a padded level.
+    lines = igra.decode().split("\n")
+    k = len(lines) - 5  # in the latest sounding, the one read
+    lines[k] = lines[k][:30]
+    with pytest.raises(SoundingError) as exc:
+        read_sounding("\n".join(lines), source="mid")
+    assert exc.value.line == k + 1 and "shorter than 51" in exc.value.reason
