@@ -21,6 +21,7 @@ from datetime import UTC, datetime, timedelta
 from typing import Any, cast
 
 from sqlalchemy import Connection, CursorResult, Executable, func, select, text, update
+from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session
 
 from app.errors import ABANDONED
@@ -101,14 +102,22 @@ _CLAIMABLE_SQL = ", ".join(f"'{k}'" for k in CLAIMABLE_KINDS)  # constants of th
 def _start_parent(session: Session, parent_id: int | None, now: datetime) -> None:
     """Mark a chunk's batch running, in a transaction of its own: locking the
     parent inside the claim would lock chunk then parent, the reverse of
-    cancel and settle (a deadlock on PostgreSQL)."""
-    if parent_id is not None:
+    cancel and settle (a deadlock on PostgreSQL). The chunk is claimed by
+    then: a connection lost here must not leave it running unworked until its
+    lease runs out, so the error is logged and the next chunk's claim (or the
+    settle) marks the batch."""
+    if parent_id is None:
+        return
+    try:
         session.execute(
             update(SimulationRow)
             .where(SimulationRow.id == parent_id, SimulationRow.status == "queued")
             .values(status="running", started_at=now)
         )
         session.commit()
+    except SQLAlchemyError:
+        log.warning("could not mark batch %d running; its chunk runs anyway", parent_id, exc_info=True)
+        session.rollback()
 
 
 def heartbeat(session: Session, job_id: int, worker_id: str, lease_s: float, progress: float | None = None) -> bool:

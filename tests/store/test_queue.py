@@ -279,3 +279,30 @@ def test_the_api_submit_path_on_each_database_never_blocks_the_loop_on_a_lock(fa
     assert missing.status_code == 404 and "sounding 424242 not found" in missing.json()["detail"]
     if served_s is not None:
         assert served_s < 2.0  # 0.3 s of sleep, then the docs
+
+
+def test_a_connection_lost_marking_the_batch_running_still_hands_the_chunk_over(factory, monkeypatch):
+    # The chunk's claim is committed before its batch is marked running; a
+    # dropped connection in between once left the chunk running, unworked,
+    # until its lease ran out, and cost it an attempt.
+    from sqlalchemy.exc import OperationalError
+    from sqlalchemy.sql.dml import Update
+
+    parent = _ensemble(factory)
+    with factory() as s:
+        original, failed = s.execute, []
+
+        def drop_the_first_update(statement, *args, **kwargs):
+            # the claim itself is one text() statement (SQLite) or a flush (PostgreSQL)
+            if isinstance(statement, Update) and not failed:
+                failed.append(statement)
+                raise OperationalError("UPDATE", {}, Exception("server closed the connection unexpectedly"))
+            return original(statement, *args, **kwargs)
+
+        monkeypatch.setattr(s, "execute", drop_the_first_update)
+        chunk = queue.claim(s, "w1", 60)
+        assert len(failed) == 1
+        assert chunk is not None and chunk.kind == "chunk" and chunk.status == "running"
+        assert s.get(SimulationRow, parent, populate_existing=True).status == "queued"
+        assert queue.claim(s, "w1", 60).parent_id == parent  # the next claim marks the batch
+        assert s.get(SimulationRow, parent, populate_existing=True).status == "running"
