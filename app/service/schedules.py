@@ -386,8 +386,25 @@ def fire_due(session: Session, now: datetime | None = None, limit: int = 20, fet
     """Fire every schedule due at ``now`` (at most ``limit``); the runs' ids."""
     now = now or _now()
     fired = []
+    once = _once_per_round(fetch) if fetch is not None else None
     for schedule_id, version in store.due_schedules(session, now, limit):
-        run_id = fire_one(session, schedule_id, version, now, fetch)
+        run_id = fire_one(session, schedule_id, version, now, once)
         if run_id is not None:
             fired.append(run_id)
     return fired
+
+
+def _once_per_round(fetch: Fetch) -> Fetch:
+    """``fetch`` called once per station, slot and owner in a round: schedules
+    that share a station's sounding wait for one download (or one timeout of a
+    server that is down), not one each."""
+    done: dict[tuple[str, datetime, str], object] = {}
+
+    def once(session: Session, station: str, slot: datetime, owner: str) -> object:
+        key = (station, slot, owner)
+        if key not in done:
+            done[key] = None  # a fetch that raises is not tried again this round either
+            done[key] = fetch(session, station, slot, owner)
+        return done[key]
+
+    return once

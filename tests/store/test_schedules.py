@@ -429,3 +429,20 @@ def test_a_stations_sounding_is_fetched_before_its_schedule_fires(factory, tmp_p
 class _Quiet(http.server.SimpleHTTPRequestHandler):
     def log_message(self, *args):
         pass
+
+
+def test_schedules_sharing_a_station_wait_for_one_fetch_a_round(factory):
+    # Five schedules on one station, its server down: each fetch may take its
+    # whole 10 s timeout, and the round once waited for all five.
+    calls = []
+
+    def fetch(session, station, slot, owner):
+        calls.append((station, slot, owner))
+        raise OSError("timed out")
+
+    for _ in range(5):
+        _create(factory, interval_s=3600, sounding={"latest_for_station": "OUN"})
+    _create(factory, interval_s=3600, sounding={"latest_for_station": "ABQ"})
+    with factory() as s:
+        assert len(sch.fire_due(s, T0, fetch=fetch)) == 6  # each still fires (failing: no sounding stored)
+    assert sorted(c[0] for c in calls) == ["ABQ", "OUN"]
