@@ -495,15 +495,39 @@ def _submit_body(args) -> dict:
     return body
 
 
-def _sounding_id(args, client) -> int | None:
+def _launch_time_of(body: dict, client) -> datetime | None:
+    """When the submitted flight launches: --launch-time, else its plan's (a
+    bundled scenario's as the service has it); None if the plan has none."""
+    text = body.get("launch_time_utc") or (body.get("plan") or {}).get("launch_time_utc")
+    if text is None and "scenario" in body:
+        text = client.scenario(body["scenario"]).get("launch_time_utc")
+    try:
+        return _when(text, "launch_time_utc") if isinstance(text, str) else None
+    except PlanError:
+        return None  # the service names a bad plan time; the sounding is then the file's latest
+
+
+def _sounding_id(args, client, body: dict) -> int | None:
     """``--sounding``: a bare integer is a stored sounding's id; anything else
-    a file, uploaded as it is (its id then)."""
+    a file, read here first as simulate reads it (so its errors name the file),
+    then uploaded as it is (its id then). Of an IGRA2 file, which holds many
+    soundings, only the one nearest the launch is uploaded: the service would
+    keep the latest, and fly another sounding than simulate."""
     if not args.sounding:
         return None
     if args.sounding.isdigit():
         return int(args.sounding)
+    from app.soundings.readers import MAX_BYTES, SoundingError, igra2_excerpt, read_sounding, sounding_format
+
     with open(args.sounding, "rb") as f:
-        data = f.read()
+        data = f.read(MAX_BYTES + 1)
+    if len(data) > MAX_BYTES:
+        raise SoundingError(0, f"larger than {MAX_BYTES} bytes: too large for a sounding", args.sounding)
+    fmt = sounding_format(data, args.sounding_format, args.sounding)
+    when = _launch_time_of(body, client) if fmt == "igra2" else None
+    read_sounding(data, fmt, args.sounding, when)
+    if fmt == "igra2":
+        data = igra2_excerpt(data, args.sounding, when).encode("utf-8")
     stored = client.upload_sounding(data, args.sounding_format)
     print(
         f"sounding {args.sounding} stored as {stored['id']}: station {stored.get('station') or '?'}, "
@@ -571,7 +595,7 @@ def _job_outcome(client, job: dict, as_json: bool) -> int:
 def cmd_submit(args) -> int:
     client = _service_client(args, args.timeout_s if args.timeout_s is not None else (600.0 if args.wait else 60.0))
     body = _submit_body(args)
-    sounding_id = _sounding_id(args, client)
+    sounding_id = _sounding_id(args, client, body)
     if sounding_id is not None:
         body["sounding_id"] = sounding_id
     job, location = client.submit(body)

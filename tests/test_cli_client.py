@@ -298,3 +298,31 @@ def test_a_service_still_busy_after_the_retries_is_a_service_error(stub):
     with pytest.raises(ServiceError, match=r"busy \(503\)"):
         Client(stub, attempts=3, backoff_s=0.01, sleep=pauses.append).submit({"scenario": SCENARIO})
     assert len(_Stub.seen) == 3 and pauses == [0.01, 0.02]
+
+
+@pytest.mark.skipif(not (SOUNDINGS / "USM00070026-data.txt").is_file(), reason="shared soundings not found")
+def test_submit_flies_the_igra2_sounding_simulate_flies(capsys, service, tmp_path):
+    # Barrow's file holds 2010-06-01 00Z and 12Z: a launch at 23Z the day before is nearest 00Z, as
+    # simulate picks it; the service, given the whole file, would keep the 12Z one (NO-GO: 13 h old).
+    plan = json.loads(scenarios.load_plan(SCENARIO).model_dump_json())
+    plan["criteria"]["max_extrapolation_m"] = 2000
+    path = tmp_path / "bw.json"
+    path.write_text(json.dumps(plan))
+    flight = [
+        "--no-thermal",
+        "--sounding",
+        SOUNDINGS / "USM00070026-data.txt",
+        "--site",
+        "70.0,-157.0,30",
+        "--launch-time",
+        "2010-05-31T23:00Z",
+    ]
+    code, out, _ = run(capsys, "simulate", path, *flight, "--json")
+    local = json.loads(out)
+    assert code == 0 and local["verdict"]["verdict"] == "GO"
+    code, out, err = run(capsys, "submit", path, "--url", service, *flight, "--wait", "--json")
+    sim = json.loads(out)
+    assert code == 0 and sim["verdict"]["verdict"] == "GO", sim["verdict"]
+    assert "2010-06-01T00:00:00Z" in err
+    for key in ("burst_altitude_m", "payload_landing_latitude_deg", "payload_landing_longitude_deg"):
+        assert sim["metrics"][key] == pytest.approx(local["metrics"][key], rel=1e-9), key

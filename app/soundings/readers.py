@@ -384,7 +384,11 @@ def _igra_value(
     return math.nan if x in missing else float(x)
 
 
-def read_igra2(text: str, source: str = "sounding", when: datetime | None = None) -> Sounding:
+def _igra2_pick(
+    text: str, source: str = "sounding", when: datetime | None = None
+) -> tuple[list[str], _IgraBlock, list[str]]:
+    """The file's lines, the block :func:`read_igra2` reads (nearest ``when``,
+    else the latest with levels) and the warnings about the others."""
     lines = text.split("\n")
     blocks: list[_IgraBlock] = []
     for i, ln in enumerate(lines):
@@ -442,6 +446,26 @@ def read_igra2(text: str, source: str = "sounding", when: datetime | None = None
         if not rows:
             raise SoundingError(short[0], "no complete level in the sounding", source)
         b["rows"] = rows
+    return lines, b, warnings
+
+
+def sounding_format(data: str | bytes, fmt: str | None = None, source: str = "sounding") -> str:
+    """``fmt``, else the format :func:`read_sounding` detects in ``data``
+    (a SoundingError naming ``source`` when the data is not text)."""
+    return fmt or detect_format(_decode(data, source), source)
+
+
+def igra2_excerpt(data: str | bytes, source: str = "sounding", when: datetime | None = None) -> str:
+    """The one sounding of an IGRA2 file that :func:`read_igra2` would read for
+    ``when``, as an IGRA2 file of its own (header and data lines): what
+    ``stratoplan submit`` uploads, so the service flies the sounding that
+    ``simulate`` would (the service keeps a file's latest)."""
+    lines, b, _ = _igra2_pick(_decode(data, source), source, when)
+    return "\n".join([lines[b["line"]], *(ln for _, ln in b["rows"])]) + "\n"
+
+
+def read_igra2(text: str, source: str = "sounding", when: datetime | None = None) -> Sounding:
+    _, b, warnings = _igra2_pick(text, source, when)
     if len(b["rows"]) != b["numlev"]:
         warnings.append(f"line {b['line'] + 1}: header says {b['numlev']} levels, found {len(b['rows'])}")
     cols = []
