@@ -125,10 +125,11 @@ def _thermal_flag(args):
 def _launch_overrides(args) -> dict:
     """``--launch-time T`` and ``--site LAT,LON[,ELEV]`` as plan overrides."""
     out: dict = {}
-    if args.launch_time:
+    # `is not None`: an empty --site '' or --launch-time '' is refused, not taken for "not given".
+    if args.launch_time is not None:
         t = _when(args.launch_time, "--launch-time")
         out["launch_time_utc"] = t.isoformat()
-    if args.site:
+    if args.site is not None:
         parts = args.site.split(",")
         try:
             values = [float(x) for x in parts]
@@ -144,7 +145,24 @@ def _launch_overrides(args) -> dict:
     return out
 
 
+def _refuse_unused(args) -> None:
+    """Refuse flags that would be silently ignored with the others given:
+    a user who asked for them expects them to act."""
+    if args.ensemble is None:
+        if args.spread:
+            raise PlanError("--spread", "sets a spread of an ensemble: give --ensemble N too")
+        if args.seed is not None:
+            raise PlanError("--seed", "seeds an ensemble: give --ensemble N too")
+    elif getattr(args, "csv", None) is not None:
+        raise PlanError("--csv", "writes one flight's trajectory; an ensemble has none (leave out --ensemble or --csv)")
+    if args.sounding_format is not None and args.sounding is None:
+        raise PlanError("--sounding-format", "names the format of --sounding FILE: give --sounding too")
+    if args.sounding is not None and not args.sounding.strip():
+        raise PlanError("--sounding", "is empty: give a sounding file")
+
+
 def cmd_simulate(args) -> int:
+    _refuse_unused(args)
     if args.ensemble is None and getattr(args, "whole_process", False):
         # A process that flies once: the kernel compiled ahead of time, if installed, spares it numba's
         # start-up. Not for main(argv) in a process that goes on: what it imports after would stay on it.
@@ -157,7 +175,7 @@ def cmd_simulate(args) -> int:
     plan = library.load_plan(args.scenario, **_launch_overrides(args))
     # A file of several soundings (IGRA2) gives the one nearest the launch, not its latest.
     when = plan.launch_time_utc
-    sounding = read_sounding_file(args.sounding, args.sounding_format, when) if args.sounding else None
+    sounding = read_sounding_file(args.sounding, args.sounding_format, when) if args.sounding is not None else None
     if args.ensemble is not None:
         return cli_batches.run_ensemble(args, plan, sounding, _thermal_flag(args))
     pred = library.predict(plan, sounding=sounding, thermal=_thermal_flag(args))
@@ -261,6 +279,9 @@ def _when(text, option="--time"):
 
 def cmd_sounding(args) -> int:
     from app.soundings import read_sounding_file
+
+    if args.levels and not args.json:
+        raise PlanError("--levels", "adds the levels to the JSON summary: give --json too")
 
     s = read_sounding_file(args.file, args.format, _when(args.time))
     out = _clean(s.summary(levels=args.levels))
@@ -513,7 +534,7 @@ def _sounding_id(args, client, body: dict) -> int | None:
     then uploaded as it is (its id then). Of an IGRA2 file, which holds many
     soundings, only the one nearest the launch is uploaded: the service would
     keep the latest, and fly another sounding than simulate."""
-    if not args.sounding:
+    if args.sounding is None:
         return None
     if args.sounding.isdigit():
         return int(args.sounding)
@@ -594,6 +615,7 @@ def _job_outcome(client, job: dict, as_json: bool) -> int:
 
 def cmd_submit(args) -> int:
     client = _service_client(args, args.timeout_s if args.timeout_s is not None else (600.0 if args.wait else 60.0))
+    _refuse_unused(args)
     body = _submit_body(args)
     sounding_id = _sounding_id(args, client, body)
     if sounding_id is not None:

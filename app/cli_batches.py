@@ -113,7 +113,7 @@ def cmd_study(args) -> int:
 
 def ensemble_spec(args) -> EnsembleSpec:
     """``--ensemble N --seed S --spread NAME=VALUE ...`` as a spec."""
-    fields = {"members": args.ensemble, "seed": args.seed}
+    fields = {"members": args.ensemble, "seed": 0 if args.seed is None else args.seed}
     for item in args.spread or []:
         name, sep, value = item.partition("=")
         if not sep or name not in EnsembleSpec.model_fields or name in ("members", "seed"):
@@ -213,7 +213,8 @@ def add_ensemble_arguments(s) -> None:
     s.add_argument(
         "--ensemble", type=int, metavar="N", help="a Monte Carlo ensemble of N members instead of one flight"
     )
-    s.add_argument("--seed", type=int, default=0, help="ensemble seed (same seed, same result)")
+    # No default here: a --seed given without --ensemble is refused (cli._refuse_unused); 0 is the spec's.
+    s.add_argument("--seed", type=int, help="ensemble seed (same seed, same result; default 0)")
     s.add_argument(
         "--spread",
         action="append",

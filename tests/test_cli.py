@@ -280,3 +280,26 @@ def test_a_no_go_says_why_under_the_verdict(capsys, tmp_path):
     lines = out.splitlines()
     at = lines.index("verdict: NO-GO (failed: time_to_float_s)")
     assert lines[at + 1].startswith("  time_to_float_s: ") and lines[at + 1].endswith(" s against 3600 s"), lines[at:]
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (("simulate", "weather-balloon-totex-1200", "--ensemble", "2", "--csv", "t.csv"), "--csv"),
+        (("simulate", "weather-balloon-totex-1200", "--spread", "wind_direction_sigma_deg=5"), "--spread"),
+        (("simulate", "weather-balloon-totex-1200", "--seed", "3"), "--seed"),
+        (("simulate", "weather-balloon-totex-1200", "--sounding-format", "igra2"), "--sounding-format"),
+        (("simulate", "weather-balloon-totex-1200", "--site", ""), "--site"),
+        (("simulate", "weather-balloon-totex-1200", "--launch-time", ""), "--launch-time"),
+        (("simulate", "weather-balloon-totex-1200", "--sounding", ""), "--sounding"),
+        (("submit", "weather-balloon-totex-1200", "--spread", "wind_direction_sigma_deg=5"), "--spread"),
+        (("submit", "weather-balloon-totex-1200", "--site", ""), "--site"),
+        (("sounding", "any.txt", "--levels"), "--levels"),
+    ],
+)
+def test_a_flag_that_would_be_ignored_is_refused(capsys, tmp_path, monkeypatch, argv, flag):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("STRATOPLAN_URL", "http://127.0.0.1:9")  # never reached: refused before sending
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and err.startswith(f"error: {flag}: ") and err.count("\n") == 1, err
+    assert out == "" and not (tmp_path / "t.csv").exists()
