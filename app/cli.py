@@ -16,6 +16,7 @@ from datetime import UTC, datetime
 from typing import Any
 
 from app import cli_batches, scenarios
+from app.cli_output import check_targets, write_output
 from app.errors import EXIT_FAILURE, EXIT_NO_GO, EXIT_OK, EXIT_USER_ERROR, PlanError, StratoplanError, error_info
 from app.soundings import FORMATS
 
@@ -163,6 +164,7 @@ def _refuse_unused(args) -> None:
 
 def cmd_simulate(args) -> int:
     _refuse_unused(args)
+    check_targets({"--csv": args.csv})
     if args.ensemble is None and getattr(args, "whole_process", False):
         # A process that flies once: the kernel compiled ahead of time, if installed, spares it numba's
         # start-up. Not for main(argv) in a process that goes on: what it imports after would stay on it.
@@ -180,9 +182,9 @@ def cmd_simulate(args) -> int:
         return cli_batches.run_ensemble(args, plan, sounding, _thermal_flag(args))
     pred = library.predict(plan, sounding=sounding, thermal=_thermal_flag(args))
     if args.csv:
-        from app.export.tables import write_trajectory_csv
+        from app.export.tables import csv_text, trajectory_tables
 
-        write_trajectory_csv(pred.result, args.csv)
+        write_output(args.csv, csv_text(trajectory_tables(pred.result)), "--csv")
     if args.json:
         print(json.dumps(pred.to_dict(), indent=2))
     else:
@@ -223,6 +225,7 @@ def cmd_equilibrium(args) -> int:
 def cmd_inflate(args) -> int:
     from app.service import inflation
 
+    check_targets({"--write-plan": args.write_plan})
     plan = scenarios.load_plan(args.scenario)
     targets = inflation.targets_from(
         float_altitude_m=args.float_altitude_m,
@@ -236,8 +239,7 @@ def cmd_inflate(args) -> int:
     )
     out = _clean(inflation.plan_inflation(plan, targets))
     if args.write_plan:
-        with open(args.write_plan, "w", encoding="utf-8") as f:
-            f.write(inflation.plan_json(inflation.plan_with_fills(plan, out)))
+        write_output(args.write_plan, inflation.plan_json(inflation.plan_with_fills(plan, out)), "--write-plan")
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -639,6 +641,7 @@ def cmd_submit(args) -> int:
 def cmd_get(args) -> int:
     if args.format == "png" and not args.output and sys.stdout.isatty():
         raise PlanError("--format png", "a PNG is binary: write it with -o FILE (or pipe it)")
+    check_targets({"-o": args.output})
     client = _service_client(args, args.timeout_s)
     if args.format == "json":
         data = (json.dumps(client.simulation(args.id), indent=2) + "\n").encode()
@@ -647,8 +650,7 @@ def cmd_get(args) -> int:
     else:
         data = client.trajectory(args.id, args.format)
     if args.output:
-        with open(args.output, "wb") as f:
-            f.write(data)
+        write_output(args.output, data, "-o")
         print(f"{args.format} of simulation {args.id} written to {args.output}", file=sys.stderr)
     elif args.format == "png":
         sys.stdout.flush()
@@ -873,7 +875,9 @@ def main(argv=None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return error_info(exc).exit_code
     except OSError as exc:
-        print(f"error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        # Not every OSError has a file name (or a strerror): never print "error: : ...".
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_USER_ERROR
     finally:
         if argv is None:

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from pydantic import ValidationError
 
 from app import scenarios
+from app.cli_output import check_targets, write_output
 from app.errors import PlanError, StratoplanError, plan_error_from
 from app.schemas.ensemble import EnsembleSpec
 
@@ -74,6 +75,7 @@ def cmd_study(args) -> int:
     from app.schemas.study import StudySpec
     from app.service import studies as St
 
+    check_targets({"--csv": args.csv, "--plot": args.plot})
     if args.preset:
         if args.scenario or args.param:
             raise StratoplanError("study: give --preset, or a scenario with --param and --metric, not both")
@@ -93,11 +95,9 @@ def cmd_study(args) -> int:
         thermal = True
     tab = json_safe(St.run_study(plan, spec, thermal=thermal, progress=ProgressBar("study", args.progress)))
     if args.csv:
-        with open(args.csv, "w", encoding="utf-8") as f:
-            f.write(St.csv_text(tab))
+        write_output(args.csv, St.csv_text(tab), "--csv")
     if args.plot:
-        with open(args.plot, "wb") as f:
-            f.write(St.plot_png(tab, args.preset or plan.name))
+        write_output(args.plot, St.plot_png(tab, args.preset or plan.name), "--plot")
     if args.json:
         print(json.dumps(tab, indent=2))
     else:

@@ -303,3 +303,33 @@ def test_a_flag_that_would_be_ignored_is_refused(capsys, tmp_path, monkeypatch, 
     code, out, err = run(capsys, *argv)
     assert code == 2 and err.startswith(f"error: {flag}: ") and err.count("\n") == 1, err
     assert out == "" and not (tmp_path / "t.csv").exists()
+
+
+def test_an_output_that_cannot_be_written_is_named_and_the_old_file_kept(capsys, tmp_path, monkeypatch):
+    import errno
+    import os
+
+    if Path("/dev/full").exists():
+        code, out, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--no-thermal", "--csv", "/dev/full")
+        assert code == 2 and err == "error: --csv: /dev/full: cannot write (No space left on device)\n", err
+    old = tmp_path / "t.csv"
+    old.write_text("the previous run\n")
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", full)
+    code, _, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--no-thermal", "--csv", str(old))
+    assert code == 2 and err.startswith(f"error: --csv: {old}: cannot write (No space left on device)"), err
+    assert old.read_text() == "the previous run\n" and os.listdir(tmp_path) == ["t.csv"]  # no temporary left
+    monkeypatch.undo()
+    code, _, _ = run(capsys, "inflate", "paper-exp2-single", "--float-altitude-m", "26700", "--write-plan", str(old))
+    assert code == 0 and json.loads(old.read_text())["name"] and oct(old.stat().st_mode & 0o777) != "0o600"
+
+
+def test_outputs_named_dash_or_twice_are_refused(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--csv", "-")
+    assert code == 2 and err.startswith("error: --csv: '-' is not a file name") and not (tmp_path / "-").exists()
+    code, _, err = run(capsys, "study", "--preset", "paper-fig23-payload-helium", "--csv", "f", "--plot", "./f")
+    assert code == 2 and err.startswith("error: --plot: ./f is also given to --csv"), err

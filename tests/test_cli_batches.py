@@ -104,3 +104,23 @@ def test_ensemble_errors_name_the_flag(capsys):
     assert code == 2 and err.startswith("error: --param #2: "), err  # was --metric
     code, _, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--ensemble", "3", "--spread", "wobble=2")
     assert code == 2 and "--spread" in err and "wind_speed_sigma_fraction" in err
+
+
+def test_study_outputs_are_written_whole_or_not_at_all(capsys, tmp_path):
+    import os
+
+    if not os.path.exists("/dev/full"):
+        return
+    code, _, err = run(
+        capsys,
+        "study",
+        TOTEX,
+        "--no-thermal",
+        "--param",
+        "stack.payload.mass_kg=1",
+        "--metric",
+        "burst_altitude_m",
+        "--csv",
+        "/dev/full",
+    )
+    assert code == 2 and err == "error: --csv: /dev/full: cannot write (No space left on device)\n", err

@@ -194,6 +194,9 @@ def test_get_writes_the_services_bytes(capsys, finished, service, tmp_path):
     assert code == 0 and data.startswith(b"\x89PNG\r\n\x1a\n") and data.endswith(b"IEND\xaeB`\x82"), err
     code, out, _ = run(capsys, "get", sim_id, "--url", service)
     assert code == 0 and json.loads(out)["verdict"]["verdict"] == "GO"
+    if Path("/dev/full").exists():
+        code, _, err = run(capsys, "get", sim_id, "--url", service, "-o", "/dev/full")
+        assert code == 2 and err == "error: -o: /dev/full: cannot write (No space left on device)\n", err
     code, out, _ = run(capsys, "get", sim_id, "--url", service, "--format", "geojson")
     assert code == 0 and json.loads(out)["type"] == "FeatureCollection"
 
