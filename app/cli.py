@@ -455,8 +455,9 @@ SUBMIT_EPILOG = (
 exit status:
   0    GO (or, without --wait, submitted)
   4    NO-GO
-  3    the job failed or was cancelled; the service unreachable, a 5xx, or
-       still busy (429/503) after the retries; --wait past --timeout-s
+  3    the job failed or was cancelled; the service unreachable, a 5xx, an
+       answer that is not what it should be (not JSON, no id), or still busy
+       (429/503) after the retries; --wait past --timeout-s
   2    bad input: a file, option or plan the client or the service refuses
        (a 4xx: the message is its problem document's detail)
   130  Ctrl-C while waiting (the job goes on)
@@ -467,7 +468,8 @@ GET_EPILOG = (
     + """
 exit status:
   0  written
-  3  the service unreachable, a 5xx, or still busy (429/503) after the retries
+  3  the service unreachable, a 5xx, an answer that is not what it should be,
+     or still busy (429/503) after the retries
   2  bad input: no such simulation, no result yet (409), a bad option (a 4xx:
      the message is its problem document's detail)
 """
@@ -488,7 +490,10 @@ def _submit_body(args) -> dict:
     target, body = args.target, {}
     path = Path(target)
     if path.is_file() or target.endswith(".json") or "/" in target:
-        text = path.read_text(encoding="utf-8")  # OSError: main names the file
+        try:
+            text = path.read_text(encoding="utf-8")  # OSError: main names the file
+        except UnicodeDecodeError as exc:  # as simulate (app.scenarios) says it
+            raise PlanError(target, f"not UTF-8 text (byte {exc.start})") from None
         try:
             plan = json.loads(text)
         except json.JSONDecodeError as exc:
@@ -538,7 +543,8 @@ def _sounding_id(args, client, body: dict) -> int | None:
     keep the latest, and fly another sounding than simulate."""
     if args.sounding is None:
         return None
-    if args.sounding.isdigit():
+    # isdigit() takes '²' and other digits int() refuses: an id is ASCII 0-9 only.
+    if args.sounding.isascii() and args.sounding.isdecimal():
         return int(args.sounding)
     from app.soundings.readers import MAX_BYTES, SoundingError, igra2_excerpt, read_sounding, sounding_format
 
@@ -595,7 +601,9 @@ def _job_outcome(client, job: dict, as_json: bool) -> int:
         code = f" [{job['error_code']}]" if job.get("error_code") else ""
         print(f"error: simulation {sim_id} {status}: {why}{code}", file=sys.stderr)
         return EXIT_FAILURE
-    verdict = job.get("verdict") or {}
+    verdict = job.get("verdict")
+    if not isinstance(verdict, dict):  # a bad answer: no verdict, not a traceback
+        verdict = {}
     if not as_json:
         name = job.get("plan_name") or f"simulation {sim_id}"
         print(f"simulation {sim_id}: {name}")
@@ -609,7 +617,7 @@ def _job_outcome(client, job: dict, as_json: bool) -> int:
             )
             for mode in summary.get("failure_modes") or []:
                 print(f"  {mode.get('criterion')}: {mode.get('explanation')}")
-        if job.get("metrics"):
+        if isinstance(job.get("metrics"), dict):
             print(_metrics_table([(name, job["metrics"])]))
         print("\n".join(_verdict_lines(verdict, job.get("warnings") or [])))
     return EXIT_OK if verdict.get("verdict") == "GO" else EXIT_NO_GO
@@ -657,12 +665,12 @@ def cmd_get(args) -> int:
         sys.stdout.buffer.write(data)
         sys.stdout.buffer.flush()
     else:
-        sys.stdout.write(data.decode("utf-8"))
+        sys.stdout.write(data.decode("utf-8"))  # the client checked it is UTF-8
     return EXIT_OK
 
 
 def _job_id(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
+    if not (text.isascii() and text.isdecimal()) or int(text) < 1:
         raise argparse.ArgumentTypeError(f"a simulation id is a positive integer, not {text!r}")
     return int(text)
 

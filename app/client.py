@@ -51,9 +51,43 @@ class Answer:
     status: int
     headers: Mapping[str, str]
     body: bytes
+    url: str = ""
 
     def json(self) -> Any:
-        return json.loads(self.body)
+        """The body's JSON; a ServiceError when it is not (an HTML error page
+        from a proxy, a truncated or non-UTF-8 body): a bad answer is the
+        service's fault, not the user's."""
+        try:
+            return json.loads(self.body)
+        except ValueError:  # JSONDecodeError and UnicodeDecodeError both
+            raise ServiceError(f"{self._from()} answered {self.status} with {self._what()}, not JSON") from None
+
+    def object(self, *keys: str) -> dict[str, Any]:
+        """The body as a JSON object holding ``keys``; a ServiceError otherwise."""
+        doc = self.json()
+        if not isinstance(doc, dict):
+            raise ServiceError(f"{self._from()} answered {self.status} with a JSON {type(doc).__name__}, not an object")
+        missing = [k for k in keys if k not in doc]
+        if missing:
+            raise ServiceError(f"{self._from()} answered {self.status} without {', '.join(map(repr, missing))}")
+        return doc
+
+    def text(self) -> bytes:
+        """The body, checked to be UTF-8 text (a trajectory); a ServiceError otherwise."""
+        try:
+            self.body.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ServiceError(
+                f"{self._from()} answered {self.status} with bytes that are not UTF-8 text (byte {exc.start})"
+            ) from None
+        return self.body
+
+    def _from(self) -> str:
+        return f"the service at {self.url}" if self.url else "the service"
+
+    def _what(self) -> str:
+        ctype = self.headers.get("content-type", "").split(";")[0].strip()
+        return f"{len(self.body)} bytes of {ctype}" if ctype else f"{len(self.body)} bytes"
 
 
 @dataclass
@@ -87,10 +121,9 @@ class Client:
 
     def upload_sounding(self, data: bytes, fmt: str | None = None) -> dict[str, Any]:
         """POST /v1/soundings with the file as it is; the stored sounding's id and summary."""
-        doc: dict[str, Any] = self.request(
+        return self.request(
             "POST", "/v1/soundings", body=data, content_type="text/plain", params={"format": fmt}
-        ).json()
-        return doc
+        ).object("id")
 
     def submit(self, body: Mapping[str, Any], idempotency_key: str | None = None) -> tuple[dict[str, Any], str]:
         """POST /v1/simulations under an Idempotency-Key (a new uuid4 unless
@@ -102,15 +135,14 @@ class Client:
             content_type="application/json",
             headers={"Idempotency-Key": idempotency_key or str(uuid.uuid4())},
         )
-        job: dict[str, Any] = answer.json()
+        job = answer.object("id")
         location = answer.headers.get("location") or f"/v1/simulations/{job['id']}"
         return job, urllib.parse.urljoin(self.base_url + "/", location)
 
     def simulation(self, sim_id: int, points: bool = True) -> dict[str, Any]:
         """GET /v1/simulations/{id} (``points=False``: without an ensemble's member points)."""
         params = None if points else {"points": "false"}
-        doc: dict[str, Any] = self.request("GET", f"/v1/simulations/{sim_id}", params=params).json()
-        return doc
+        return self.request("GET", f"/v1/simulations/{sim_id}", params=params).object("id")
 
     def wait(
         self, sim_id: int, progress: Callable[[dict[str, Any]], None] | None = None, poll_s: float = 0.2
@@ -135,7 +167,7 @@ class Client:
 
     def trajectory(self, sim_id: int, fmt: str) -> bytes:
         """GET /v1/simulations/{id}/trajectory?format=FMT (json, csv, geojson, kml)."""
-        return self.request("GET", f"/v1/simulations/{sim_id}/trajectory", params={"format": fmt}).body
+        return self.request("GET", f"/v1/simulations/{sim_id}/trajectory", params={"format": fmt}).text()
 
     def plot(self, sim_id: int) -> bytes:
         """GET /v1/simulations/{id}/plot.png."""
@@ -143,8 +175,7 @@ class Client:
 
     def scenario(self, name: str) -> dict[str, Any]:
         """GET /v1/scenarios/{name}: a bundled plan, as the service has it."""
-        doc: dict[str, Any] = self.request("GET", f"/v1/scenarios/{urllib.parse.quote(name, safe='')}").json()
-        return doc
+        return self.request("GET", f"/v1/scenarios/{urllib.parse.quote(name, safe='')}").object()
 
     # -- the transport -----------------------------------------------------------
 
@@ -195,12 +226,16 @@ class Client:
     def _once(self, req: urllib.request.Request) -> Answer:
         timeout = max(0.1, min(self.request_timeout_s, self.remaining_s()))
         with urllib.request.urlopen(req, timeout=timeout) as resp:
-            return Answer(resp.status, {k.lower(): v for k, v in resp.headers.items()}, resp.read())
+            return Answer(resp.status, {k.lower(): v for k, v in resp.headers.items()}, resp.read(), req.full_url)
 
 
 def check_url(url: str) -> str:
     """``http(s)://host[:port][/prefix]`` without its trailing slash; an InputError naming --url otherwise."""
-    parts = urllib.parse.urlsplit(url.strip())
+    try:
+        parts = urllib.parse.urlsplit(url.strip())
+        parts.port  # noqa: B018 - raises ValueError for a port that is not a number
+    except ValueError as exc:  # "http://[::1": an unclosed IPv6 bracket
+        raise InputError(f"{url!r}: {exc}; expected the service's address, e.g. {DEFAULT_URL}", field="--url") from None
     if parts.scheme not in ("http", "https") or not parts.netloc:
         raise InputError(f"{url!r}: expected the service's address, e.g. {DEFAULT_URL}", field="--url")
     return urllib.parse.urlunsplit((parts.scheme, parts.netloc, parts.path.rstrip("/"), "", ""))

@@ -329,3 +329,63 @@ def test_submit_flies_the_igra2_sounding_simulate_flies(capsys, service, tmp_pat
     assert "2010-06-01T00:00:00Z" in err
     for key in ("burst_altitude_m", "payload_landing_latitude_deg", "payload_landing_longitude_deg"):
         assert sim["metrics"][key] == pytest.approx(local["metrics"][key], rel=1e-9), key
+
+
+class _RawStub(BaseHTTPRequestHandler):
+    """Answers any request with the (status, content type, body bytes) of ``answer``."""
+
+    answer: tuple = (200, "application/json", b"{}")
+
+    def _send(self):
+        self.rfile.read(int(self.headers.get("content-length", 0)))
+        status, ctype, body = type(self).answer
+        self.send_response(status)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    do_GET = do_POST = _send
+
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture()
+def raw_stub():
+    server = ThreadingHTTPServer(("127.0.0.1", 0), _RawStub)
+    thread = threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.mark.parametrize(
+    ("answer", "argv", "says"),
+    [
+        ((200, "text/html", b"<html>proxy error</html>"), ("submit", SCENARIO), "bytes of text/html, not JSON"),
+        ((202, "application/json", b'{"status": "queued"}'), ("submit", SCENARIO), "without 'id'"),
+        ((202, "application/json", b"[1, 2]"), ("submit", SCENARIO), "a JSON list, not an object"),
+        ((200, "application/json", b'{"id": "\xff\xfe"}'), ("get", 1), "not JSON"),
+        ((200, "text/csv", b"body,time_s\n\xff\xfe\n"), ("get", 1, "--format", "csv"), "not UTF-8 text (byte 12)"),
+    ],
+)
+def test_a_bad_answer_is_one_line_and_exit_3(capsys, raw_stub, answer, argv, says):
+    _RawStub.answer = answer
+    code, out, err = run(capsys, *argv, "--url", raw_stub)
+    assert code == 3 and err.startswith(f"error: the service at {raw_stub}/v1/") and says in err, err
+    assert err.count("\n") == 1 and out == ""
+
+
+def test_bad_input_to_submit_is_one_line_and_exit_2(capsys, tmp_path):
+    plan = tmp_path / "bin.json"
+    plan.write_bytes(b"\xe9t\xe9 \x00\x01")
+    code, _, err = run(capsys, "submit", plan, "--url", "http://127.0.0.1:9")
+    assert code == 2 and err == f"error: {plan}: not UTF-8 text (byte 0)\n", err
+    code, _, err = run(capsys, "submit", SCENARIO, "--url", "http://127.0.0.1:9", "--sounding", "\u00b2")
+    assert code == 2 and "\u00b2" in err and err.count("\n") == 1, err
+    code, _, err = run(capsys, "submit", SCENARIO, "--url", "http://[::1")
+    assert code == 2 and err.startswith("error: --url: 'http://[::1'") and err.count("\n") == 1, err
