@@ -418,27 +418,63 @@ def _amount(text: str) -> float:
 
 
 def cmd_prune(args) -> int:
+    import os
     from datetime import timedelta
+    from pathlib import Path
+
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError, SQLAlchemyError
 
     from app.settings import SettingsError, load_settings
     from app.store.db import make_engine, make_sessionmaker
     from app.store.migrate import require_current
     from app.store.retention import prune
 
+    var = "STRATOPLAN_DATABASE_URL"
     try:
         settings = load_settings()
     except SettingsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
-    engine = make_engine(settings.database_url, settings.sqlite_busy_timeout_s)
+    url = settings.database_url
+    unset = "" if os.environ.get(var) else " (not set: the default)"
+    try:
+        parsed = make_url(url)
+    except ArgumentError:
+        print(f"error: {var}: not a database URL (e.g. sqlite:///./var/stratoplan.db){unset}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    shown = parsed.render_as_string(hide_password=True)
+    # Prune works on the service's database; it must never make one (make_engine creates a SQLite
+    # file and its folders): a path that names no file is a wrong URL or a service never migrated.
+    db_file = parsed.database if parsed.get_backend_name() == "sqlite" else None
+    if db_file and db_file != ":memory:" and not db_file.startswith("file:") and not Path(db_file).is_file():
+        print(f"error: {var}: {shown}: no database file there{unset} (run 'make migrate' first)", file=sys.stderr)
+        return EXIT_FAILURE
+    try:
+        engine = make_engine(url, settings.sqlite_busy_timeout_s)
+    except (ArgumentError, ImportError) as exc:  # an unknown dialect, or its driver not installed
+        print(f"error: {var}: {shown}: {_first_line(exc)}{unset}", file=sys.stderr)
+        return EXIT_USER_ERROR
     try:
         require_current(engine)
         with make_sessionmaker(engine)() as session:
             n = prune(session, timedelta(days=args.older_than_days))
+    except StratoplanError as exc:  # not migrated
+        print(f"error: {var}: {shown}: {exc}", file=sys.stderr)
+        return error_info(exc).exit_code
+    except SQLAlchemyError as exc:  # refused, not a database, locked: the database cannot be used
+        why = _first_line(getattr(exc, "orig", None) or exc)
+        print(f"error: {var}: cannot use the database at {shown}: {why}{unset}", file=sys.stderr)
+        return EXIT_FAILURE
     finally:
         engine.dispose()
     print(f"pruned the results of {n} job(s) finished more than {args.older_than_days:g} day(s) ago")
     return 0
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 # --------------------------------------------------------------------------

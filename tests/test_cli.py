@@ -333,3 +333,39 @@ def test_outputs_named_dash_or_twice_are_refused(capsys, tmp_path, monkeypatch):
     assert code == 2 and err.startswith("error: --csv: '-' is not a file name") and not (tmp_path / "-").exists()
     code, _, err = run(capsys, "study", "--preset", "paper-fig23-payload-helium", "--csv", "f", "--plot", "./f")
     assert code == 2 and err.startswith("error: --plot: ./f is also given to --csv"), err
+
+
+def _refused_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize(
+    ("url", "code", "says"),
+    [
+        (None, 3, "sqlite:///./var/stratoplan.db: no database file there (not set: the default)"),
+        ("sqlite:///missing/folder/s.db", 3, "sqlite:///missing/folder/s.db: no database file there"),
+        ("sqlite:///notdb.txt", 3, "cannot use the database at sqlite:///notdb.txt: file is not a database"),
+        ("sqlite:///empty.db", 3, "sqlite:///empty.db: database is at revision none"),
+        ("bogus://x", 2, "bogus://x: Can't load plugin"),
+        ("::", 2, "not a database URL"),
+        ("postgresql+psycopg://u:pw@127.0.0.1:{port}/db", 3, "cannot use the database at postgresql+psycopg://u:***@"),
+    ],
+)
+def test_prune_names_a_database_it_cannot_use_and_creates_none(capsys, tmp_path, monkeypatch, url, code, says):
+    import os
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notdb.txt").write_text("not a database\n")
+    (tmp_path / "empty.db").write_bytes(b"")
+    if url is None:
+        monkeypatch.delenv("STRATOPLAN_DATABASE_URL", raising=False)
+    else:
+        monkeypatch.setenv("STRATOPLAN_DATABASE_URL", url.format(port=_refused_port()))
+    got, out, err = run(capsys, "prune", "--older-than-days", "30")
+    assert got == code and err.startswith("error: STRATOPLAN_DATABASE_URL: ") and says in err, err
+    assert err.count("\n") == 1 and "pw" not in err
+    assert sorted(os.listdir(tmp_path)) == ["empty.db", "notdb.txt"]  # nothing made
