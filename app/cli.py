@@ -317,6 +317,11 @@ def cmd_validate(args) -> int:
         flight_only = [o for o, v in _FLIGHT_OPTIONS.items() if getattr(args, v) is not None]
         if flight_only:
             raise PlanError(flight_only[0], "describes a flown flight: give it with --flight FILE")
+        # A case without its data is skipped (exit 0), which is right for the default folder; a folder
+        # the user named and mistyped would otherwise pass as "skipped" too.
+        if args.data is not None and not Path(args.data).is_dir():
+            what = "not a folder" if Path(args.data).exists() else "no such folder"
+            raise PlanError("--data", f"{args.data}: {what} (the validation data folder)")
         results = run_validation(args.cases or None, Path(args.data) if args.data else None)
     if args.json:
         print(json.dumps(_clean([r.to_dict() for r in results]), indent=2))

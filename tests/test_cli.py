@@ -369,3 +369,11 @@ def test_prune_names_a_database_it_cannot_use_and_creates_none(capsys, tmp_path,
     assert got == code and err.startswith("error: STRATOPLAN_DATABASE_URL: ") and says in err, err
     assert err.count("\n") == 1 and "pw" not in err
     assert sorted(os.listdir(tmp_path)) == ["empty.db", "notdb.txt"]  # nothing made
+
+
+def test_validate_refuses_a_data_folder_that_is_not_one(capsys, tmp_path):
+    (tmp_path / "file").write_text("x")
+    for data, what in ((tmp_path / "nonexistent", "no such folder"), (tmp_path / "file", "not a folder")):
+        code, out, err = run(capsys, "validate", "--data", str(data), "eoss-357", "astra-ta800")
+        assert code == 2 and err == f"error: --data: {data}: {what} (the validation data folder)\n", err
+        assert out == ""
