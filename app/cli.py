@@ -13,7 +13,7 @@ import json
 import sys
 from collections.abc import Sequence
 from datetime import UTC, datetime
-from typing import Any
+from typing import Any, TypeGuard
 
 from app import cli_batches, scenarios
 from app.cli_output import check_targets, write_output
@@ -98,23 +98,43 @@ def _metrics_table(columns: list[tuple[str, dict]]) -> str:
 
 def _verdict_lines(verdict: dict, warnings: Sequence[str]) -> list[str]:
     """``verdict: GO`` (or ``NO-GO (failed: ...)`` and why, one line per failed
-    criterion), then one line per warning."""
+    criterion: its value against its threshold, then its detail), then one
+    line per warning."""
     failed = verdict.get("failed") or []
     head = f"verdict: {verdict.get('verdict', '-')}" + (f" (failed: {', '.join(failed)})" if failed else "")
     why = []
     for row in verdict.get("criteria") or []:
-        if row.get("ok", True):
+        if not isinstance(row, dict) or row.get("ok", True):
             continue
-        if row.get("detail"):
-            why.append(f"  {row['name']}: {row['detail']}")
-        elif row.get("value") is None or isinstance(row["value"], bool):
-            why.append(f"  {row['name']}: {'no' if row.get('value') is False else 'not known'}")
-        elif isinstance(row.get("value"), str):
-            why.append(f"  {row['name']}: {row['value']}")
-        elif isinstance(row.get("value"), int | float):
+        value, threshold, detail = row.get("value"), row.get("threshold"), row.get("detail")
+        if _is_number(value):
+            # The numbers first, as --json has them: a detail alone does not say how far off it is.
             unit = f" {row['unit']}" if row.get("unit") else ""
-            why.append(f"  {row['name']}: {row['value']:.6g}{unit} against {row['threshold']:.6g}{unit}")
+            text = f"{_rounded(value)}{unit}"
+            if _is_number(threshold):
+                text += f" against {_rounded(threshold)}{unit}"
+            text += f"; {detail}" if detail else ""
+        elif detail:
+            text = f"{value}; {detail}" if isinstance(value, str) else str(detail)
+        elif isinstance(value, str):
+            text = value
+        else:
+            text = "no" if value is False else "not known"
+        why.append(f"  {row.get('name', '?')}: {text}")
     return [head, *why, *(f"warning: {w}" for w in warnings)]
+
+
+def _is_number(x: Any) -> TypeGuard[float]:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _rounded(x: float) -> str:
+    """A criterion's number for a reader: whole above 100 (438 km, 113447 h), else 3 significant digits."""
+    if x != x or x in (float("inf"), float("-inf")):
+        return str(x)
+    if float(x).is_integer() or abs(x) >= 100:
+        return f"{x:.0f}"
+    return f"{x:.3g}"
 
 
 def _thermal_flag(args):

@@ -377,3 +377,34 @@ def test_validate_refuses_a_data_folder_that_is_not_one(capsys, tmp_path):
         code, out, err = run(capsys, "validate", "--data", str(data), "eoss-357", "astra-ta800")
         assert code == 2 and err == f"error: --data: {data}: {what} (the validation data folder)\n", err
         assert out == ""
+
+
+def test_a_failed_criterion_with_a_detail_keeps_its_numbers():
+    from app.cli import _verdict_lines
+
+    verdict = {
+        "verdict": "NO-GO",
+        "failed": ["sounding_distance", "sounding_age"],
+        "criteria": [
+            {"name": "lifts_off", "value": True, "threshold": True, "unit": None, "ok": True},
+            {
+                "name": "sounding_distance",
+                "value": 437.98395265928053,
+                "threshold": 300.0,
+                "unit": "km",
+                "ok": False,
+                "detail": "launch site to station 3808",
+            },
+            {"name": "sounding_age", "value": 113447.0, "threshold": 12.0, "unit": "h", "ok": False, "detail": "why"},
+            {"name": "float_superheat", "value": 4.4567, "threshold": 2, "unit": "K", "ok": False},
+            {"name": "survives_the_night", "value": None, "threshold": True, "ok": False, "detail": "lands at night"},
+        ],
+    }
+    assert _verdict_lines(verdict, ["w"]) == [
+        "verdict: NO-GO (failed: sounding_distance, sounding_age)",
+        "  sounding_distance: 438 km against 300 km; launch site to station 3808",
+        "  sounding_age: 113447 h against 12 h; why",
+        "  float_superheat: 4.46 K against 2 K",
+        "  survives_the_night: lands at night",
+        "warning: w",
+    ]
