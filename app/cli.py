@@ -71,14 +71,17 @@ def _fmt(value, scale, digits):
     return f"{value * scale:.{digits}f}"
 
 
-def _table(preds) -> str:
-    """The metrics of predictions side by side, one column per prediction."""
-    return _metrics_table([(p.plan.name, p.metrics) for p in preds])
+def _table(preds, verdicts: bool = False) -> str:
+    """The metrics of predictions side by side, one column per prediction
+    (``verdicts``: ending with a row of their verdicts)."""
+    row = [p.verdict.get("verdict", "-") for p in preds] if verdicts else None
+    return _metrics_table([(p.plan.name, p.metrics) for p in preds], row)
 
 
-def _metrics_table(columns: list[tuple[str, dict]]) -> str:
+def _metrics_table(columns: list[tuple[str, dict]], verdicts: list[str] | None = None) -> str:
     """The metrics table of ``(name, metrics)`` columns: a local prediction's,
-    or a simulation's from the service (its ``plan_name`` and ``metrics``)."""
+    or a simulation's from the service (its ``plan_name`` and ``metrics``);
+    with ``verdicts``, a last row of each column's verdict."""
     label_w = max(len(r[0]) + len(r[3]) + 3 for r in _ROWS)
     col_w = max(20, *(len(name) for name, _ in columns))
     lines = [" " * label_w + "".join(f"{name:>{col_w + 2}}" for name, _ in columns)]
@@ -93,6 +96,8 @@ def _metrics_table(columns: list[tuple[str, dict]]) -> str:
             lines.append(
                 f"{'time-to-float ratio':<{label_w}}{b / a:>{2 * (col_w + 2)}.3f}  ({columns[1][0]} / {columns[0][0]})"
             )
+    if verdicts is not None:
+        lines.append(f"{'verdict':<{label_w}}" + "".join(f"{v:>{col_w + 2}}" for v in verdicts))
     return "\n".join(lines)
 
 
@@ -220,7 +225,12 @@ def cmd_compare(args) -> int:
     from app.service import plans
 
     preds = [plans.run_plan(scenarios.load_plan(s), thermal=_thermal_flag(args)) for s in args.scenarios]
-    print(_table(preds))
+    print(_table(preds, verdicts=True))
+    for p in preds:
+        # A NO-GO column says which criteria failed and why, as simulate does under its verdict.
+        head, *why = _verdict_lines(p.verdict, [])
+        if p.verdict.get("failed"):
+            print("\n".join([head.replace("verdict:", f"verdict [{p.plan.name}]:", 1), *why]))
     for p in preds:
         for w in p.warnings:
             print(f"warning [{p.plan.name}]: {w}")

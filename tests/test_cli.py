@@ -93,6 +93,10 @@ def test_compare_side_by_side(capsys):
     assert code == 0
     assert "paper-exp2-single" in out.splitlines()[0] and "paper-exp1-dual" in out.splitlines()[0]
     assert "time-to-float ratio" in out
+    verdict_row = next(line for line in out.splitlines() if line.startswith("verdict "))
+    assert verdict_row.split() == ["verdict", "GO", "NO-GO"]  # paper-exp1-dual lands at night
+    assert "\nverdict [paper-exp1-dual]: NO-GO (failed: survives_the_night)\n  survives_the_night: " in out
+    assert "verdict [paper-exp2-single]" not in out
 
 
 def test_equilibrium_json(capsys):
