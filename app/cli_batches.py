@@ -63,7 +63,7 @@ def _study_flag_error(err: PlanError) -> PlanError:
     """A StudySpec error named by the flag that gave the field: parameters.1.path is
     the second --param."""
     head, _, rest = (err.field or "").partition(".")
-    if head == "parameters":
+    if head == "parameters":  # parameters.1.path or parameters.1.relative_to: the second --param
         index, _, _ = rest.partition(".")
         which = f" #{int(index) + 1}" if index.isdigit() else ""
         return PlanError(f"--param{which}", err.message)
@@ -76,6 +76,8 @@ def cmd_study(args) -> int:
     from app.service import studies as St
 
     check_targets({"--csv": args.csv, "--plot": args.plot})
+    if args.no_thermal and args.thermal:
+        raise StratoplanError("choose --thermal or --no-thermal, not both")  # as simulate and compare say
     if args.preset:
         if args.scenario or args.param:
             raise StratoplanError("study: give --preset, or a scenario with --param and --metric, not both")
@@ -93,7 +95,13 @@ def cmd_study(args) -> int:
         thermal = False
     elif args.thermal:
         thermal = True
-    tab = json_safe(St.run_study(plan, spec, thermal=thermal, progress=ProgressBar("study", args.progress)))
+    try:
+        tab = json_safe(St.run_study(plan, spec, thermal=thermal, progress=ProgressBar("study", args.progress)))
+    except PlanError as exc:
+        # The service's names for the spec's fields (parameters.0.path) are the flags here.
+        if (exc.field or "").partition(".")[0] in ("parameters", "metrics", "mode") and not args.preset:
+            raise _study_flag_error(exc) from None
+        raise
     if args.csv:
         write_output(args.csv, St.csv_text(tab), "--csv")
     if args.plot:
@@ -105,9 +113,11 @@ def cmd_study(args) -> int:
         print(" ".join(f"{c:>22}" for c in cols))
         for p in tab["points"]:
             cells = [p["values"][c] for c in cols[: len(tab["parameters"])]] + [p["metrics"][m] for m in tab["metrics"]]
-            print(
-                " ".join(f"{'-' if v is None else (f'{v:.6g}' if isinstance(v, float) else str(v)):>22}" for v in cells)
+            row = " ".join(
+                f"{'-' if v is None else (f'{v:.6g}' if isinstance(v, float) else str(v)):>22}" for v in cells
             )
+            # A point that cannot fly says why beside its blanks, as the CSV's error column does.
+            print(row + (f"  {p['error']}" if p.get("error") else ""))
     return 0
 
 

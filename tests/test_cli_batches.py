@@ -124,3 +124,45 @@ def test_study_outputs_are_written_whole_or_not_at_all(capsys, tmp_path):
         "/dev/full",
     )
     assert code == 2 and err == "error: --csv: /dev/full: cannot write (No space left on device)\n", err
+
+
+def test_study_refuses_both_thermal_flags(capsys):
+    code, _, err = run(
+        capsys,
+        "study",
+        TOTEX,
+        "--no-thermal",
+        "--thermal",
+        "--param",
+        "stack.payload.mass_kg=1",
+        "--metric",
+        "lifts_off",
+    )
+    assert code == 2 and err == "error: choose --thermal or --no-thermal, not both\n"
+
+
+def test_a_point_that_cannot_be_built_says_why_in_one_line(capsys, tmp_path):
+    argv = ("study", TOTEX, "--no-thermal", "--param", "stack.payload.mass_kg=-1,1", "--metric", "burst_altitude_m")
+    code, out, _ = run(capsys, *argv, "--json")
+    error = json.loads(out)["points"][0]["error"]
+    assert code == 0 and error == "stack.2.payload.mass_kg: Input should be greater than or equal to 0", error
+    code, out, _ = run(capsys, *argv, "--csv", str(tmp_path / "t.csv"))
+    assert code == 0 and out.splitlines()[1].endswith(
+        "-  stack.2.payload.mass_kg: Input should be greater than or equal to 0"
+    )
+    assert "pydantic" not in (tmp_path / "t.csv").read_text()
+
+
+def test_a_study_path_the_plan_lacks_is_named_by_its_param(capsys):
+    code, _, err = run(
+        capsys,
+        "study",
+        TOTEX,
+        "--param",
+        "stack.payload.mass_kg=1",
+        "--param",
+        "stack.payload.nofield=1",
+        "--metric",
+        "lifts_off",
+    )
+    assert code == 2 and err.startswith("error: --param #2: 'stack.payload.nofield': the plan has no field"), err

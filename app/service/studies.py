@@ -16,9 +16,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from app import scenarios
-from app.errors import EquilibriumError, PlanError, SimulationError
+from app.errors import EquilibriumError, PlanError, SimulationError, plan_error_from
 from app.physics import equilibrium as eq
 from app.physics.atmosphere import Environment
 from app.physics.system import BALLOON_TYPES, FlightSystem, Stack, ZeroPressureBalloon
@@ -92,6 +93,9 @@ def point_plan(ctx: StudyContext, spec: StudySpec, values: tuple[float, ...]) ->
         P.set_path(data, p.path, x, f"parameters.{i}.path")
     try:
         return LaunchPlan.model_validate(data)
+    except ValidationError as exc:
+        # One line naming the plan field (a point's error is a table cell), not pydantic's report.
+        raise plan_error_from(exc, "parameters", count_more=True) from exc
     except ValueError as exc:
         raise PlanError("parameters", f"point {dict(zip(spec.columns, values, strict=True))}: {exc}") from exc
 
