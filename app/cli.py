@@ -203,9 +203,12 @@ def cmd_simulate(args) -> int:
     # A file of several soundings (IGRA2) gives the one nearest the launch, not its latest.
     when = plan.launch_time_utc
     sounding = read_sounding_file(args.sounding, args.sounding_format, when) if args.sounding is not None else None
-    if args.ensemble is not None:
-        return cli_batches.run_ensemble(args, plan, sounding, _thermal_flag(args))
-    pred = library.predict(plan, sounding=sounding, thermal=_thermal_flag(args))
+    try:
+        if args.ensemble is not None:
+            return cli_batches.run_ensemble(args, plan, sounding, _thermal_flag(args))
+        pred = library.predict(plan, sounding=sounding, thermal=_thermal_flag(args))
+    except PlanError as exc:
+        raise _named_sounding_error(exc, args.sounding) from None
     if args.csv:
         from app.export.tables import csv_text, trajectory_tables
 
@@ -219,6 +222,18 @@ def cmd_simulate(args) -> int:
         if args.csv:
             print(f"trajectory written to {args.csv}")
     return 0
+
+
+def _named_sounding_error(exc: PlanError, path: str | None) -> StratoplanError:
+    """A sounding that reads but cannot be flown (fewer than 2 usable levels) is
+    named by its file, as the reader names one it cannot read: the library only
+    knows it as "sounding" and its format."""
+    from app.soundings import SoundingError
+
+    cause = exc.__cause__
+    if exc.field == "sounding" and path is not None and isinstance(cause, SoundingError):
+        return SoundingError(cause.line, cause.reason, path)
+    return exc
 
 
 def cmd_compare(args) -> int:
@@ -320,9 +335,11 @@ def cmd_sounding(args) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
     else:
+        # JSON's null is "unknown" here, not Python's None.
+        top = "unknown" if out["top_altitude_m"] is None else f"{out['top_altitude_m']:.0f} m"
         print(
-            f"{args.file}: {out['format']}, station {out['station']}, {out['observed_at']}, "
-            f"{out['level_count']} levels to {out['top_altitude_m']:.0f} m"
+            f"{args.file}: {out['format']}, station {out['station'] or 'unknown'}, "
+            f"{out['observed_at'] or 'time unknown'}, {out['level_count']} levels to {top}"
         )
         for w in out["warnings"]:
             print(f"warning: {w}")

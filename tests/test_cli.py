@@ -412,3 +412,18 @@ def test_a_failed_criterion_with_a_detail_keeps_its_numbers():
         "  survives_the_night: lands at night",
         "warning: w",
     ]
+
+
+def test_sounding_errors_name_the_file_and_the_summary_has_no_none(capsys, tmp_path):
+    one = tmp_path / "s1.json"
+    one.write_text('{"levels": [{"height_m": 0, "pressure_hPa": 1000, "temperature_C": 15}]}')
+    code, _, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--sounding", str(one))
+    assert code == 2 and err == f"error: {one}: fewer than 2 levels with height, pressure and temperature\n", err
+    code, out, _ = run(capsys, "sounding", str(one))
+    assert code == 0 and out.splitlines()[0] == f"{one}: json, station unknown, time unknown, 1 levels to 0 m"
+    binary = tmp_path / "bin.json"
+    binary.write_bytes(b"\x00\x01\x02binary")
+    code, _, err = run(
+        capsys, "submit", "weather-balloon-totex-1200", "--url", "http://127.0.0.1:9", "--sounding", str(binary)
+    )
+    assert code == 2 and err == f"error: {binary} line 1: binary data, not a text sounding\n", err  # before sending
