@@ -675,6 +675,7 @@ def _await_job(client, job: dict, progress: bool | None) -> dict:
     finally:
         if 0 <= drawn["last"] < 100:
             bar.stream.write("\n")
+            cli_batches.ProgressBar.line_open = False
 
 
 def _job_outcome(client, job: dict, as_json: bool) -> int:
@@ -724,7 +725,7 @@ def cmd_submit(args) -> int:
             done = _await_job(client, job, args.progress)
         except KeyboardInterrupt:
             print(f"stopped waiting; simulation {job['id']} goes on (stratoplan get {job['id']})", file=sys.stderr)
-            return 130
+            return EXIT_INTERRUPTED
         return _job_outcome(client, done, args.json)
     if args.json:
         print(json.dumps(job, indent=2))
@@ -966,7 +967,17 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     args.whole_process = argv is None
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader gone (| head) shows here, not in the exit's own flush
+        return code
+    except KeyboardInterrupt:
+        print(("\n" if cli_batches.ProgressBar.line_open else "") + "interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # stdout's reader has gone (`| head`): stop quietly, with the status a tool killed by
+        # SIGPIPE has, and point stdout at /dev/null so the exit's flush cannot fail again.
+        _drop_stdout()
+        return EXIT_BROKEN_PIPE
     except StratoplanError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return error_info(exc).exit_code
@@ -978,6 +989,21 @@ def main(argv=None) -> int:
     finally:
         if argv is None:
             _skip_collection_at_exit()
+
+
+#: Ctrl-C (128 + SIGINT), as ``submit --wait`` has it; stdout closed by its reader (128 + SIGPIPE).
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 130, 141
+
+
+def _drop_stdout() -> None:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # not a real file (a test's capture): nothing to flush
+        pass
 
 
 def _skip_collection_at_exit() -> None:

@@ -26,6 +26,9 @@ class ProgressBar:
     """``[#######.......]  12/20`` on stderr, redrawn in place; silent when
     stderr is not a terminal unless forced."""
 
+    #: A bar drawn and not finished: its line is open, and a message after it (Ctrl-C's) starts a new one.
+    line_open = False
+
     def __init__(self, label: str, enabled: bool | None = None, width: int = 30, stream=None):
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
@@ -35,6 +38,7 @@ class ProgressBar:
         if not self.enabled:
             return
         filled = int(self.width * done / max(total, 1))
+        ProgressBar.line_open = done < total  # before the bar shows: a Ctrl-C can come as soon as it does
         self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total}")
         if done >= total:
             self.stream.write("\n")

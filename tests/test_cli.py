@@ -427,3 +427,51 @@ def test_sounding_errors_name_the_file_and_the_summary_has_no_none(capsys, tmp_p
         capsys, "submit", "weather-balloon-totex-1200", "--url", "http://127.0.0.1:9", "--sounding", str(binary)
     )
     assert code == 2 and err == f"error: {binary} line 1: binary data, not a text sounding\n", err  # before sending
+
+
+def test_ctrl_c_in_a_local_run_is_one_line_and_exit_130(capsys, monkeypatch):
+    from app import library
+    from app.service import studies
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(library, "predict", interrupted)
+    monkeypatch.setattr(studies, "run_study", interrupted)
+    assert run(capsys, "simulate", "weather-balloon-totex-1200") == (130, "", "interrupted\n")
+    argv = ("study", "weather-balloon-totex-1200", "--param", "stack.payload.mass_kg=1", "--metric", "lifts_off")
+    assert run(capsys, *argv) == (130, "", "interrupted\n")
+
+
+def test_ctrl_c_stops_an_ensemble_and_its_pool_with_one_line():
+    import os
+    import signal
+
+    cmd = [sys.executable, "-m", "app.cli", "simulate", "paper-exp1-dual", "--no-thermal", "--ensemble", "5000"]
+    p = subprocess.Popen(
+        [*cmd, "--progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
+    try:
+        seen = b""
+        while b"] " not in seen:  # the progress bar: the pool is flying members
+            chunk = os.read(p.stderr.fileno(), 4096)
+            assert chunk, seen.decode(errors="replace")
+            seen += chunk
+        os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C sends: the whole process group
+        err = (seen + p.stderr.read()).decode(errors="replace")
+        assert p.wait(timeout=60) == 130
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert err.endswith("\ninterrupted\n") and "Traceback" not in err and "ForkPoolWorker" not in err, err
+
+
+def test_a_closed_stdout_ends_quietly_with_141():
+    p = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "simulate", "paper-exp1-dual", "--no-thermal"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    p.stdout.close()  # the reader is gone before anything is written (`| head` done early)
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141 and err == "", err

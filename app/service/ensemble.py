@@ -537,12 +537,15 @@ _FORKED: tuple[EnsembleContext, EnsembleSpec] | None = None
 
 
 def _pool_process_signals() -> None:
-    """A pool process takes SIGTERM and SIGINT as a plain process does. A
-    Python handler inherited from the host (a worker's graceful stop, say)
-    would only set a flag, so the pool's terminate could not stop a process
-    waiting on the task queue's lock, and the pool would hang on its join."""
+    """A pool process takes SIGTERM as a plain process does. A Python handler
+    inherited from the host (a worker's graceful stop, say) would only set a
+    flag, so the pool's terminate could not stop a process waiting on the
+    task queue's lock, and the pool would hang on its join. SIGINT is left to
+    the host: Ctrl-C reaches the whole process group, and each pool process
+    raising KeyboardInterrupt printed its own traceback; the host's
+    KeyboardInterrupt leaves the pool's ``with``, whose terminate stops them."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _forked_members(bounds: tuple[int, int]) -> list[dict]:
