@@ -213,8 +213,12 @@ def read_uwyo_text_list(text: str, source: str = "sounding") -> Sounding:
     if rows and rows[-1][0] == len(lines) and not text.endswith("\n"):
         # The table runs to the end of a file that does not end its last line: a
         # download cut short, whose last row may be a fragment ("  37" read as 37 hPa).
-        warnings.append(f"line {rows[-1][0]}: the file ends in the middle of this row (truncated?): left out")
-        rows.pop()
+        # A row as long as the one before it (or the header's full width) is whole.
+        last = rows[-1][1].rstrip()
+        before = rows[-2][1].rstrip() if len(rows) > 1 else ""
+        if len(last) < min(len(before), 7 * len(names)):
+            warnings.append(f"line {rows[-1][0]}: the file ends in the middle of this row (truncated?): left out")
+            rows.pop()
     if not rows:
         raise SoundingError(start + 1, "no levels", source)
     col = {n: k for k, n in enumerate(names)}

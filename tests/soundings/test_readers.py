@@ -436,3 +436,15 @@ def test_a_file_cut_in_the_middle_of_its_last_row_leaves_the_fragment_out():
     with pytest.raises(SoundingError) as exc:
         read_sounding("\n".join(lines), source="mid")
     assert exc.value.line == k + 1 and "shorter than 51" in exc.value.reason
+
+
+@needs_data
+def test_a_whole_last_row_without_a_newline_is_kept():
+    # A table saved without its final newline (or its trailing blanks) ends in a
+    # whole row: it is a level, not a fragment.
+    full = (DATA / "sp.sounding").read_bytes()
+    clean = full[: full.rindex(b"\n", 0, 5000)]  # cut after a whole row, its newline dropped too
+    s = read_sounding(clean, source="no-newline")
+    assert s.level_count == read_sounding(clean + b"\n", source="ok").level_count
+    assert not any("ends in the middle" in w for w in s.warnings)
+    assert s.level_count == read_sounding(clean.rstrip() + b"  ", source="blanks").level_count
