@@ -67,3 +67,51 @@ def test_the_coast_distance_is_the_map_s():
     assert 20_000 < coast_distance_m(1.30, 52.63) < 40_000
     # Deer Trail is over 1000 km from any coast: beyond the search's 500 km.
     assert coast_distance_m(-104.04, 39.6) is None
+
+
+def test_the_south_pole_is_land_and_no_coast():
+    # The topology's seam along -89.999 deg once closed into a hole at the pole.
+    from app.export.world import coast_distance_m, on_land
+
+    assert on_land(0.0, -90.0) and on_land(45.0, -89.9995)
+    assert coast_distance_m(0.0, -89.0) is None  # the nearest coast is over 1000 km away
+
+
+def test_a_position_off_the_globe_is_refused():
+    import math
+
+    import pytest
+
+    from app.export.world import coast_distance_m, on_land
+
+    for lon, lat in ((0.0, math.nan), (math.nan, 0.0), (0.0, 95.0)):
+        with pytest.raises(ValueError, match="not a position"):
+            on_land(lon, lat)
+        with pytest.raises(ValueError, match="not a position"):
+            coast_distance_m(lon, lat)
+
+
+def test_a_corrupt_cache_is_built_again(tmp_path, monkeypatch):
+    # A cache that unpickles into something else (a module renamed, fields
+    # changed) once made every prediction fail until the file was deleted.
+    import pickle
+
+    from app.export import world
+
+    world._land.cache_clear()
+    world._land()
+    (cache,) = (world.Path(world.__file__).resolve().parent / "__pycache__").glob("land-50m.*.pickle")
+    good = cache.read_bytes()
+    try:
+        for bad in (
+            good.replace(b"numpy", b"nompy", 1),  # a module that does not exist
+            pickle.dumps({"edges": 1}),  # not the index
+            good[: len(good) // 2],  # truncated
+        ):
+            cache.write_bytes(bad)
+            world._land.cache_clear()
+            assert world.on_land(-0.12, 51.5) and not world.on_land(2.1, 52.8)
+            assert cache.read_bytes() == good  # written again
+    finally:
+        cache.write_bytes(good)
+        world._land.cache_clear()

@@ -86,9 +86,9 @@ def _land() -> _Land:
     cache = Path(__file__).resolve().parent / "__pycache__" / f"land-50m.{h.hexdigest()[:20]}.pickle"
     try:
         land = pickle.loads(cache.read_bytes())  # our own cache, as trusted as the .pyc beside it
-        if isinstance(land, _Land):
+        if _intact(land):
             return land
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+    except Exception:  # unreadable, truncated or foreign: built afresh and written again below
         pass
     land = _built_land()
     try:
@@ -101,6 +101,23 @@ def _land() -> _Land:
     except OSError:
         pass  # a read-only install: built in each process
     return land
+
+
+def _intact(land: object) -> bool:
+    """Whether a loaded cache has this code's fields, shapes and bands."""
+    try:
+        return (
+            isinstance(land, _Land)
+            and land.edges.ndim == 2
+            and land.edges.shape[1] == 4
+            and land.coast.ndim == 2
+            and land.coast.shape[1] == 3
+            and len(land.band_start) == len(land.coast_start) == int(round(180.0 / _BAND_DEG)) + 1
+            and int(land.band_start[-1]) == len(land.band_edges)
+            and int(land.coast_start[-1]) == len(land.coast)
+        )
+    except AttributeError:
+        return False
 
 
 def _built_land() -> _Land:
@@ -116,7 +133,11 @@ def _built_land() -> _Land:
                     # ~i is arc i reversed; consecutive arcs share their joining point
                     arc = arcs[i] if i >= 0 else arcs[~i][::-1]
                     parts.append(arc if not parts else arc[1:])
-                coasts.append(_unwrapped(np.concatenate(parts)))
+                ring_deg = _unwrapped(np.concatenate(parts))
+                if np.ptp(ring_deg[:, 1]) < 0.01:
+                    # A line along a parallel (the topology's seam at the South Pole): no area, no coast.
+                    continue
+                coasts.append(ring_deg)
     edges = np.concatenate([np.hstack((r[:-1], r[1:])) for r in map(_closed, coasts)])
     coast = np.concatenate([np.hstack((r[:-1], r[1:])) for r in coasts])
     n_bands = int(round(180.0 / _BAND_DEG))
@@ -165,11 +186,18 @@ def _closed(ring: np.ndarray) -> np.ndarray:
     return np.vstack((ring, [[ring[-1, 0], pole], [ring[0, 0], pole], ring[0]]))
 
 
+def _position(longitude_deg: float, latitude_deg: float) -> tuple[float, float]:
+    """(longitude in -180..180, latitude) [deg]; a ValueError for a point off the globe."""
+    lon, lat = float(longitude_deg), float(latitude_deg)
+    if not (math.isfinite(lon) and math.isfinite(lat) and -90.0 <= lat <= 90.0):
+        raise ValueError(f"not a position on the globe: longitude {lon}, latitude {lat} [deg]")
+    return (lon + 180.0) % 360.0 - 180.0, lat
+
+
 def on_land(longitude_deg: float, latitude_deg: float) -> bool:
     """Whether the point is on land (Natural Earth 1:50m; lakes count as land,
     the Caspian Sea does not)."""
-    lon = (float(longitude_deg) + 180.0) % 360.0 - 180.0
-    lat = min(max(float(latitude_deg), -90.0), 90.0)
+    lon, lat = _position(longitude_deg, latitude_deg)
     land = _land()
     k = min(int((lat + 90.0) // _BAND_DEG), len(land.band_start) - 2)
     x1, y1, x2, y2 = land.edges[land.band_edges[land.band_start[k] : land.band_start[k + 1]]].T
@@ -187,8 +215,8 @@ def coast_distance_m(longitude_deg: float, latitude_deg: float, within_m: float 
     from any), on a sphere of the Earth's mean radius, to within half the
     coastline's point spacing (``_COAST_STEP_M``)."""
     land = _land()
-    lat = float(latitude_deg)
-    p = _unit(float(longitude_deg), lat)[0]
+    lon, lat = _position(longitude_deg, latitude_deg)
+    p = _unit(lon, lat)[0]
     n_bands = len(land.coast_start) - 1
     for reach_m in (min(50_000.0, within_m), within_m):
         # every point within the reach lies within as many degrees of latitude

@@ -451,6 +451,9 @@ class ProfileSource:
     wind_top_m : float
         Highest level with a measured wind [m MSL]; ``-inf`` when the profile
         has none, ``inf`` when not recorded.
+    wind_bottom_m : float
+        Lowest level with a measured wind [m MSL]; ``inf`` when the profile
+        has none, ``-inf`` when not recorded.
     """
 
     station: str | None
@@ -460,6 +463,7 @@ class ProfileSource:
     bottom_m: float
     top_m: float
     wind_top_m: float = float("inf")
+    wind_bottom_m: float = float("-inf")
 
 
 @dataclass(frozen=True)

@@ -203,7 +203,7 @@ def run_member(ctx: EnsembleContext, spec: EnsembleSpec, index: int) -> dict:
         plan = plan.model_copy(
             update={"launch_time_utc": plan.launch_time_utc + timedelta(seconds=x["launch_offset_s"])}
         )
-    verdict = evaluate(metrics, plan, result.lifted_off, result, ctx.environment)
+    verdict = evaluate(metrics, plan, result.lifted_off, result, env)  # the member's own winds (launch_wind)
     float_point = None
     t_float = metrics.get("time_to_float_s")
     body = result.body("payload")

@@ -417,7 +417,7 @@ def _plan_wind_warnings(plan: S.LaunchPlan) -> list[str]:
     """The plan's own winds get the check a sounding's get on reading."""
     atmosphere = plan.atmosphere
     winds = []
-    for level in (*atmosphere.wind, *(atmosphere.levels or ())):
+    for level in atmosphere.levels or atmosphere.wind:  # levels, when given, replace atmosphere.wind
         if level.speed_m_s is not None:
             winds.append((level.altitude_m, level.speed_m_s))
         elif level.u_m_s is not None and level.v_m_s is not None:

@@ -202,17 +202,27 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
     if result is not None and c.ground_station is not None:
         rows.extend(_ground_station(result, metrics, c.ground_station))
     if c.max_launch_wind_m_s is not None and environment is not None:
-        u, v = environment.wind_at(plan.launch_site.elevation_m)
-        rows.append(
-            _row(
-                "launch_wind",
-                float(math.hypot(float(u), float(v))),
-                c.max_launch_wind_m_s,
-                "m/s",
-                "the wind at the launch site's elevation in the air the flight flies (a sounding's is the wind "
-                "when it was made): check it against the site's own anemometer before the launch",
+        site_m = plan.launch_site.elevation_m
+        lowest = _lowest_wind_m(plan, environment)
+        if lowest > site_m + LAUNCH_WIND_REACH_M:
+            # Below its lowest wind the air holds that wind: a guess, not the site's wind.
+            speed, why = (
+                None,
+                (
+                    f"the air flown has no wind below {lowest:.0f} m, {lowest - site_m:.0f} m above the site, so the "
+                    "launch wind is not known: measure it at the site"
+                ),
             )
-        )
+        else:
+            u, v = environment.wind_at(site_m)
+            speed, why = (
+                float(math.hypot(float(u), float(v))),
+                (
+                    "the wind at the launch site's elevation in the air the flight flies (a sounding's is the wind "
+                    "when it was made): check it against the site's own anemometer before the launch"
+                ),
+            )
+        rows.append(_row("launch_wind", speed, c.max_launch_wind_m_s, "m/s", why))
     if c.max_landing_speed_m_s is not None and result is not None and lifted_off:
         rows.append(_landing_speed(result, c.max_landing_speed_m_s))
     if result is not None and c.require_landing_on_land and lifted_off:
@@ -410,6 +420,29 @@ _LANDING_UNKNOWN = {
 }
 
 
+#: How far above the launch site the air's lowest wind may be for launch_wind to read it [m].
+LAUNCH_WIND_REACH_M = 300.0
+
+
+def _lowest_wind_m(plan, environment: Environment) -> float:
+    """The lowest height with a given wind in the air flown [m MSL]: a
+    sounding's lowest measured wind, or the plan's lowest wind level (a plan
+    with no winds at all flies calm air, which is its wind everywhere)."""
+    src = environment.source
+    if src is not None:
+        return src.wind_bottom_m
+    atm = plan.atmosphere
+    if atm.levels:
+        windy = [lv for lv in atm.levels if lv.speed_m_s is not None or lv.u_m_s is not None]
+        if not windy:
+            return math.inf
+        # in increasing altitude; one placed from its pressure alone has no height to compare
+        return math.inf if windy[0].altitude_m is None else windy[0].altitude_m
+    if atm.wind:
+        return min(w.altitude_m for w in atm.wind)
+    return -math.inf
+
+
 def _landing_speed(result, limit_m_s: float) -> dict:
     """The fastest touchdown of any body; a body still in the air when the
     simulation stops has no landing to judge (lands_on_land and the keep-out
@@ -418,7 +451,7 @@ def _landing_speed(result, limit_m_s: float) -> dict:
     if not landings:
         return {
             "name": "landing_speed",
-            "value": None,
+            "value": "no landing within the simulation",
             "threshold": limit_m_s,
             "margin": None,
             "unit": "m/s",
@@ -435,6 +468,12 @@ def _landing_speed(result, limit_m_s: float) -> dict:
     )
 
 
+#: South of this latitude [deg] the land check is not made: Natural Earth's land
+#: stops at Antarctica's grounding line, so the ice shelves (McMurdo's long-duration
+#: balloons land on the Ross Ice Shelf) and the sea ice read as sea.
+SOUTHERN_LIMIT_DEG = -60.0
+
+
 def _lands_on_land(result) -> dict:
     """Every landing on land; the margin is the worst landing's distance to the
     coast [m], positive inland. A body the simulation stopped above the ground
@@ -443,8 +482,12 @@ def _lands_on_land(result) -> dict:
     from app.export.world import coast_distance_m, on_land
 
     worst, worst_key = None, None  # (body, on land, signed coast distance or None)
+    south = []
     for e in result.events:
         if e.kind != "landing":
+            continue
+        if e.latitude_deg < SOUTHERN_LIMIT_DEG:
+            south.append(e.body)
             continue
         land = on_land(e.longitude_deg, e.latitude_deg)
         d = coast_distance_m(e.longitude_deg, e.latitude_deg)
@@ -455,7 +498,11 @@ def _lands_on_land(result) -> dict:
             worst, worst_key = (e.body, land, signed), key
     unknown = [(b.name, _LANDING_UNKNOWN[b.end_reason]) for b in result.bodies if b.end_reason in _LANDING_UNKNOWN]
     if worst is None:
-        value = "no body lands within the simulation"
+        value = (
+            f"{', '.join(south)} lands south of {-SOUTHERN_LIMIT_DEG:.0f} S: not judged"
+            if south
+            else "no body lands within the simulation"
+        )
     else:
         where = "on land" if worst[1] else "at sea"
         far = (
@@ -472,14 +519,21 @@ def _lands_on_land(result) -> dict:
         "unit": "m",
         "ok": worst is None or bool(worst[1]),
         "detail": "every landing within the simulation must be on land (Natural Earth 1:50m coastlines, good to "
-        "about a kilometre; lakes count as land): a flight not recovered, or recovered at sea, sets "
-        "criteria.require_landing_on_land false",
+        "about a kilometre; lakes count as land; islands under a few km across are missing): a flight not "
+        "recovered, or recovered at sea, sets criteria.require_landing_on_land false"
+        + (
+            f"; landings south of {-SOUTHERN_LIMIT_DEG:.0f} S are not judged: the map's Antarctica ends at its "
+            "grounding line, without the ice shelves and sea ice a balloon is recovered from"
+            if south
+            else ""
+        ),
     }
     if unknown:
         row.update(
             value=("" if worst is None else value + "; ")
             + ", ".join(name for name, _ in unknown)
             + ": landing not predicted",
+            margin=None,
             ok=False,
             detail="the simulation stopped before it landed ("
             + "; ".join(f"{name}: {why}" for name, why in unknown)

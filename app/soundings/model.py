@@ -128,6 +128,7 @@ class Sounding:
             float(np.min(z[thermo])),
             float(np.max(z[thermo])),
             float(np.max(z[windy])) if np.any(windy) else -math.inf,
+            float(np.min(z[windy])) if np.any(windy) else math.inf,
         )
         air = dataclasses.replace(
             Environment.from_levels(z[thermo], t[thermo], p[thermo], dewpoint_K=self.dewpoint_K[thermo]), source=source

@@ -354,3 +354,14 @@ def test_a_metric_no_member_has_keeps_its_shape_and_counts_must_be_numbers():
     for bad in ({"members": True}, {"members": "5"}):  # ran 1 member, and 5
         with pytest.raises(ValueError, match="members"):
             EnsembleSpec.model_validate_json(__import__("json").dumps(bad))
+
+
+def test_each_member_s_launch_wind_is_its_own():
+    # The members fly scaled winds; their launch wind was judged on the nominal
+    # air, so a limit just above the nominal 3.04 m/s failed none (or, below it, all).
+    spec = EnsembleSpec(members=40, seed=1, wind_speed_sigma_fraction=0.3)
+    plan = TOTEX_ANYWHERE.model_copy(
+        update={"criteria": TOTEX_ANYWHERE.criteria.model_copy(update={"max_launch_wind_m_s": 3.3})}
+    )
+    s = E.run_ensemble(plan, spec, thermal=False)
+    assert 0.1 < s["criteria_failure_share"]["launch_wind"] < 0.6

@@ -358,3 +358,48 @@ def test_a_payload_falling_without_its_parachute_fails_the_landing_speed():
     fast = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
     row = {r["name"]: r for r in fast.verdict["criteria"]}["landing_speed"]
     assert "landing_speed" in fast.verdict["failed"] and row["value"] > 8.0 and row["margin"] < 0
+
+
+def test_a_launch_wind_the_air_does_not_give_is_not_known():
+    # Levels whose lowest wind is 300 m up: below it the air holds that wind,
+    # which is not the site's (the review's plan passed on 0 m/s, its levels
+    # read as calm, with 14 m/s 300 m up).
+    d = json.loads(_plan(max_launch_wind_m_s=8.0, require_landing_on_land=False).model_dump_json())
+    d["atmosphere"] = {
+        "levels": [
+            {"altitude_m": 20.0, "temperature_K": 288.0, "pressure_Pa": 101_000.0},
+            {
+                "altitude_m": 800.0,
+                "temperature_K": 283.0,
+                "pressure_Pa": 92_100.0,
+                "speed_m_s": 14.0,
+                "direction_deg": 270.0,
+            },
+            {
+                "altitude_m": 40_000.0,
+                "temperature_K": 250.0,
+                "pressure_Pa": 290.0,
+                "speed_m_s": 10.0,
+                "direction_deg": 270.0,
+            },
+        ]
+    }
+    pred = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["launch_wind"]
+    assert row["value"] is None and not row["ok"] and "no wind below 800 m" in row["detail"]
+    # A plan wind given from 200 m up is read at the site (within 300 m).
+    d["atmosphere"] = {"wind": [{"altitude_m": 200.0, "speed_m_s": 5.0, "direction_deg": 270.0}]}
+    row = {r["name"]: r for r in plans.run_plan(parse_plan(json.dumps(d)), thermal=False).verdict["criteria"]}
+    assert row["launch_wind"]["ok"] and row["launch_wind"]["value"] == pytest.approx(5.0)
+
+
+def test_landings_in_the_antarctic_are_not_judged_on_the_map():
+    # McMurdo's long-duration balloons come down on the Ross Ice Shelf, which
+    # Natural Earth's land leaves out (its Antarctica ends at the grounding line).
+    from app.export.world import on_land
+
+    assert not on_land(166.9, -77.86)  # Williams Field, on the shelf: sea on the map
+    plan = _launched_to_land_at(166.9, -77.86)
+    v, _ = _verdict(plan)
+    row = {r["name"]: r for r in v["criteria"]}["lands_on_land"]
+    assert row["ok"] and "south of 60 S: not judged" in row["value"] and "ice shelves" in row["detail"]
