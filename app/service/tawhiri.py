@@ -48,13 +48,6 @@ NEAR_H = 12.0
 #: Highest launch_altitude [m]: chase tools ask for predictions from a balloon
 #: in flight, launched at its current altitude.
 MAX_LAUNCH_ALTITUDE_M = 60_000.0
-#: A launch more than this above the sounding's lowest level [m] is a balloon
-#: already in flight: its descent ends at that level, not at the launch altitude
-#: (few launch sites lie this far above their nearest radiosonde station).
-IN_FLIGHT_ABOVE_SURFACE_M = 3_000.0
-#: A burst_altitude at most this above launch_altitude [m] is a chase tool's
-#: descent request (Tawhiri needs the burst above the launch): in flight too.
-DESCENT_REQUEST_M = 10.0
 #: Highest ground a plan's launch site may have (profile=stratoplan launches from the ground) [m].
 MAX_SITE_ALTITUDE_M = 10_000.0
 _GEOD = Geod(ellps="WGS84")
@@ -347,11 +340,13 @@ def _kinematic(req: Request, sounding: Sounding) -> tuple[list[dict], dict[str, 
     heights = np.asarray(sounding.height_m, dtype=float)
     wind = K.sounding_wind(heights, sounding.wind_u_m_s, sounding.wind_v_m_s)
     surface = float(np.nanmin(heights))
-    p_burst = req.params.get("burst_altitude")
     launch_m = req.launch_altitude if req.launch_altitude is not None else surface
-    descent_request = p_burst is not None and p_burst - launch_m <= DESCENT_REQUEST_M
-    in_flight = launch_m > surface + IN_FLIGHT_ABOVE_SURFACE_M or (descent_request and launch_m > surface)
-    ground = surface if in_flight else launch_m
+    # Tawhiri ends a descent on its elevation model, whatever the launch altitude; the
+    # sounding's lowest level stands in for it. The launch altitude cannot tell a balloon
+    # in flight from a site on high ground, so it never becomes the ground, except when
+    # it is below that level: nothing flies below the ground, so the site is lower there.
+    ground = min(surface, launch_m)
+    above_ground = launch_m > surface
     start = K.Point(0.0, req.launch_latitude, req.launch_longitude, launch_m)
     p = req.params
     if p.get("burst_altitude") is not None or p.get("float_altitude") is not None:
@@ -374,17 +369,12 @@ def _kinematic(req: Request, sounding: Sounding) -> tuple[list[dict], dict[str, 
         **{k: (rfc3339(v) if isinstance(v, datetime) else v) for k, v in p.items()},
     }
     warnings = _warnings(req, sounding, float(np.nanmax(heights)))
-    if in_flight:
+    if above_ground and req.profile == "standard_profile":
         warnings["launch_in_flight"] = {
             "count": 1,
-            "description": (
-                f"burst_altitude within {DESCENT_REQUEST_M:.0f} m of launch_altitude {launch_m:.0f} m"
-                if descent_request
-                else f"launch_altitude {launch_m:.0f} m is more than {IN_FLIGHT_ABOVE_SURFACE_M:.0f} m above "
-                "the sounding's lowest level"
-            )
-            + f": taken as a balloon already in flight, whose descent ends at the sounding's lowest level "
-            f"({surface:.0f} m; no elevation model)",
+            "description": f"launch_altitude {launch_m:.0f} m is above the ground, the sounding's lowest level "
+            f"({surface:.0f} m; no elevation model): taken as a balloon already in flight (or a site on high "
+            "ground), whose descent ends at that level",
         }
     if req.launch_altitude is None:
         warnings["launch_altitude_from_dataset"] = {

@@ -194,14 +194,30 @@ def test_a_prediction_from_a_balloon_in_flight_descends_to_the_ground(client):
     # The last 2 km of a descent, asked for the same way, lands on the ground too.
     low = client.get("/api/v1/", params={**air, "launch_altitude": 2357, "burst_altitude": 2358}).json()
     assert low["prediction"][1]["trajectory"][-1]["altitude"] == pytest.approx(357.0)
-    # A mountain site 2.9 km above the sounding's lowest level, with a real burst, launches from the ground.
-    hill = client.get("/api/v1/", params={**STANDARD, "launch_altitude": 3300}).json()
-    assert hill["prediction"][1]["trajectory"][-1]["altitude"] == pytest.approx(3300.0) and hill["warnings"] == {}
+    # A launch below the sounding's lowest level is on the ground: it lands at its own altitude.
+    low_site = client.get("/api/v1/", params={**STANDARD, "launch_altitude": 100}).json()
+    assert low_site["prediction"][1]["trajectory"][-1]["altitude"] == pytest.approx(100.0)
+    assert low_site["warnings"] == {}
     site = client.get(
         "/api/v1/",
         params={**air, "profile": "stratoplan", "scenario": "weather-balloon-totex-1200", "launch_altitude": 12000},
     )
     assert site.status_code == 400 and "at most 10000 m" in site.json()["error"]["description"]
+
+
+@pytest.mark.parametrize(
+    "launch, burst",
+    # Each of these landed at its launch altitude with no warning: a launch less than
+    # 3 km above the sounding's lowest level was taken as the ground unless the burst
+    # was at most 10 m above it (2510 descended, 2510.5 landed at 2500 m after 1.6 s).
+    [(2000, 30000), (2500, 2600), (2500, 2510.5), (2500, 2510), (3300, 25000), (400, 20000)],
+)
+def test_a_launch_above_the_ground_descends_to_the_ground_whatever_its_altitude(client, launch, burst):
+    answer = client.get("/api/v1/", params={**STANDARD, "launch_altitude": launch, "burst_altitude": burst}).json()
+    ascent, descent = answer["prediction"]
+    assert ascent["trajectory"][-1]["altitude"] == burst
+    assert descent["trajectory"][-1]["altitude"] == pytest.approx(357.0)  # the example sounding's lowest level
+    assert "launch_in_flight" in answer["warnings"] and answer["request"]["launch_altitude"] == launch
 
 
 def test_the_stratoplan_profile_flies_a_plan_with_a_stage_per_body_and_phase(client):
