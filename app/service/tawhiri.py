@@ -21,14 +21,15 @@ from typing import Any
 from xml.sax.saxutils import escape
 
 import numpy as np
+from pydantic import ValidationError
 from pyproj import Geod
 from sqlalchemy import false, select
 from sqlalchemy.orm import Session
 
-from app.errors import InputError, NotFound, PlanError, StratoplanError
+from app.errors import InputError, NotFound, PlanError, StratoplanError, plan_error_from
 from app.physics import kinematic as K
 from app.scenarios import bundled_plan_json
-from app.schemas.plan import LaunchOverrides, LaunchPlan, launch_time_in_utc
+from app.schemas.plan import LaunchOverrides, LaunchPlan, LaunchSite, launch_time_in_utc
 from app.service import plans as P
 from app.service import predictions as svc
 from app.soundings import Sounding
@@ -48,8 +49,16 @@ NEAR_H = 12.0
 #: Highest launch_altitude [m]: chase tools ask for predictions from a balloon
 #: in flight, launched at its current altitude.
 MAX_LAUNCH_ALTITUDE_M = 60_000.0
-#: Highest ground a plan's launch site may have (profile=stratoplan launches from the ground) [m].
-MAX_SITE_ALTITUDE_M = 10_000.0
+#: Highest ground a plan's launch site may have (profile=stratoplan launches from the ground) [m]:
+#: the plan schema's own bound, so a launch_altitude parse accepts is one the plan takes.
+MAX_SITE_ALTITUDE_M = float(next(m.le for m in LaunchSite.model_fields["elevation_m"].metadata if hasattr(m, "le")))
+#: The Tawhiri parameter behind each launch field of a plan, to name it in an error.
+PLAN_FIELD_PARAMETER = {
+    "launch_time_utc": "launch_datetime",
+    "launch_site.latitude_deg": "launch_latitude",
+    "launch_site.longitude_deg": "launch_longitude",
+    "launch_site.elevation_m": "launch_altitude",
+}
 _GEOD = Geod(ellps="WGS84")
 
 
@@ -423,13 +432,18 @@ def _physics(
         ground = float(np.nanmin(np.asarray(sounding.height_m, dtype=float)))
     site: dict[str, Any] = {"latitude_deg": req.launch_latitude, "longitude_deg": lon, "elevation_m": ground}
     try:
-        overrides = LaunchOverrides.model_validate({"launch_time_utc": req.launch_time, "launch_site": site})
+        try:
+            overrides = LaunchOverrides.model_validate({"launch_time_utc": req.launch_time, "launch_site": site})
+        except ValidationError as exc:
+            # parse checks the same bounds: this is a bound the two disagree on, still the request's fault.
+            raise plan_error_from(exc, "launch_site") from None
         plan = P.with_launch(LaunchPlan.model_validate_json(body), overrides)
         env, env_warnings = P.environment_from_sounding(plan, sounding)
         thermal = None if p.get("thermal") is None else p["thermal"] == "true"
         pred = P.run_plan(plan, thermal=thermal, environment=env, warnings=tuple(env_warnings))
     except PlanError as exc:
-        raise request_error(str(exc)) from None
+        name = PLAN_FIELD_PARAMETER.get(exc.field or "")
+        raise request_error(f"Invalid value for parameter '{name}': {exc.message}." if name else str(exc)) from None
     except StratoplanError as exc:
         raise TawhiriError("PredictionException", str(exc), 422) from None
     stages = []

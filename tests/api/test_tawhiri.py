@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.api.routes.soundings import EXAMPLE_SOUNDING
+from app.service import tawhiri as T
 from app.settings import Settings
 from app.store.migrate import upgrade
 
@@ -202,7 +203,25 @@ def test_a_prediction_from_a_balloon_in_flight_descends_to_the_ground(client):
         "/api/v1/",
         params={**air, "profile": "stratoplan", "scenario": "weather-balloon-totex-1200", "launch_altitude": 12000},
     )
-    assert site.status_code == 400 and "at most 10000 m" in site.json()["error"]["description"]
+    assert site.status_code == 400 and "at most 9000 m" in site.json()["error"]["description"]
+
+
+@pytest.mark.parametrize("altitude", [9000.5, 9999, 10000])
+def test_a_stratoplan_site_above_the_plans_bound_is_a_400_naming_launch_altitude(client, altitude):
+    # 9000-10000 m passed the request's check and failed the plan's (elevation_m <= 9000): a 500.
+    params = {**STANDARD, "profile": "stratoplan", "scenario": "paper-exp1-dual", "launch_altitude": altitude}
+    r = client.get("/api/v1/", params=params)
+    assert r.status_code == 400 and r.json()["error"]["type"] == "RequestException"
+    assert "parameter 'launch_altitude'" in r.json()["error"]["description"]
+
+
+def test_a_launch_the_plan_refuses_is_a_400_even_past_the_requests_checks(client, monkeypatch):
+    # Should the two bounds drift apart again, the plan's validation error is still the request's fault.
+    monkeypatch.setattr(T, "MAX_SITE_ALTITUDE_M", 10_000.0)
+    params = {**STANDARD, "profile": "stratoplan", "scenario": "paper-exp1-dual", "launch_altitude": 9999}
+    r = client.get("/api/v1/", params=params)
+    assert r.status_code == 400 and r.json()["error"]["type"] == "RequestException"
+    assert "Invalid value for parameter 'launch_altitude'" in r.json()["error"]["description"]
 
 
 @pytest.mark.parametrize(
