@@ -199,22 +199,24 @@ def parse(params: Mapping[str, str]) -> Request:
 # --------------------------------------------------------------------------
 
 
-def dataset_row(session: Session, dataset: str, scope: str | None, req: Request | None = None) -> SoundingRow:
-    """The sounding a ``dataset`` names: ``latest`` (the newest observed, of
-    those ``scope`` sees, that fits the launch ``req`` if one does: within
-    FAR_KM and NEAR_H of it), a sounding id, or an RFC 3339 time (the sounding
-    observed then, within 30 min); InvalidDatasetException (404) otherwise."""
-    q = select(SoundingRow)
-    if scope is not None:
-        q = q.where(SoundingRow.owner == scope)
+def dataset_row(session: Session, dataset: str, scope: str | None, req: Request) -> SoundingRow:
+    """The sounding a ``dataset`` names, of those ``scope`` sees: ``latest``
+    (the newest observed within FAR_KM and NEAR_H of the launch ``req``; when
+    none is, the one nearest it in space and time), a sounding id, or an
+    RFC 3339 time (of the soundings observed then, within 30 min, the one
+    nearest the launch site); InvalidDatasetException (404) otherwise."""
     text = dataset.strip()
-    if text == "latest" and req is not None:
-        fits = _fitting_id(session, scope, req)
-        if fits is not None:
-            return session.get_one(SoundingRow, fits)
     if text.isdigit():
-        q = q.where(SoundingRow.id == int(text)) if int(text) < 2**63 else q.where(false())
-    elif text != "latest":
+        q = select(SoundingRow).where(SoundingRow.id == int(text) if int(text) < 2**63 else false())
+        if scope is not None:
+            q = q.where(SoundingRow.owner == scope)
+        row = session.execute(q).scalar_one_or_none()
+        if row is None:
+            raise TawhiriError("InvalidDatasetException", "No matching dataset found.", 404)
+        return row
+    if text == "latest":
+        sid = _latest_id(session, scope, req)
+    else:
         try:
             when = _datetime({"dataset": text}, "dataset")
         except TawhiriError:
@@ -222,35 +224,68 @@ def dataset_row(session: Session, dataset: str, scope: str | None, req: Request 
                 "InvalidDatasetException", f"dataset {text!r}: 'latest', a sounding id or an RFC 3339 time", 404
             ) from None
         assert when is not None
-        q = q.where(
-            SoundingRow.observed_at >= when - timedelta(minutes=30),
-            SoundingRow.observed_at <= when + timedelta(minutes=30),
-        )
-    row = session.execute(
-        q.order_by(SoundingRow.observed_at.desc().nulls_last(), SoundingRow.id.desc()).limit(1)
-    ).scalar_one_or_none()
-    if row is None:
+        window = timedelta(minutes=30)
+        found = _candidates(session, scope, req, SoundingRow.observed_at.between(when - window, when + window))
+        # Stations report at the same hours: the time alone names several, and an
+        # answer's echoed dataset sent back must give the same sounding as before.
+        sid = min(found, key=lambda c: (c.km, abs((c.observed_at or when) - when), -c.id)).id if found else None
+    if sid is None:
         raise TawhiriError("InvalidDatasetException", "No matching dataset found.", 404)
-    return row
+    return session.get_one(SoundingRow, sid)
 
 
-def _fitting_id(session: Session, scope: str | None, req: Request) -> int | None:
-    """The id of the newest sounding observed within NEAR_H of the launch and
-    measured within FAR_KM of its site; None when none is (the newest of all
-    is then used, with warnings). Only ids and summaries are read, not levels."""
-    near = timedelta(hours=NEAR_H)
-    q = select(SoundingRow.id, SoundingRow.summary).where(
-        SoundingRow.observed_at >= req.launch_time - near, SoundingRow.observed_at <= req.launch_time + near
-    )
+@dataclass(frozen=True)
+class _Candidate:
+    id: int
+    observed_at: datetime | None
+    km: float  # from the launch site; inf without a station position
+    hours: float  # from the launch time; inf without an observation time
+
+
+def _candidates(session: Session, scope: str | None, req: Request, *where) -> list[_Candidate]:
+    """The soundings ``scope`` sees that meet ``where``, with their distance
+    from the launch; only ids and summaries are read, not levels."""
+    q = select(SoundingRow.id, SoundingRow.observed_at, SoundingRow.summary).where(*where)
     if scope is not None:
         q = q.where(SoundingRow.owner == scope)
     lon = req.launch_longitude - 360.0 if req.launch_longitude >= 180.0 else req.launch_longitude
-    for sid, summary in session.execute(q.order_by(SoundingRow.observed_at.desc(), SoundingRow.id.desc())):
+    out = []
+    for sid, observed, summary in session.execute(q):
         lat_s, lon_s = summary.get("latitude_deg"), summary.get("longitude_deg")
+        km = math.inf
         if lat_s is not None and lon_s is not None:
-            if _GEOD.inv(lon_s, lat_s, lon, req.launch_latitude)[2] / 1000.0 <= FAR_KM:
-                return int(sid)
-    return None
+            km = _GEOD.inv(lon_s, lat_s, lon, req.launch_latitude)[2] / 1000.0
+        if observed is not None and observed.tzinfo is None:  # SQLite gives the stored UTC back naive
+            observed = observed.replace(tzinfo=UTC)
+        hours = math.inf if observed is None else abs((observed - req.launch_time).total_seconds()) / 3600.0
+        out.append(_Candidate(int(sid), observed, km, hours))
+    return out
+
+
+def _latest_id(session: Session, scope: str | None, req: Request) -> int | None:
+    """``latest``: the newest sounding observed within NEAR_H of the launch and
+    measured within FAR_KM of its site; when none is, the one least outside
+    those windows (the larger of its distance / FAR_KM and its time from the
+    launch / NEAR_H is the smallest), which the answer's warnings then name."""
+    near = timedelta(hours=NEAR_H)
+    within = _candidates(
+        session, scope, req, SoundingRow.observed_at.between(req.launch_time - near, req.launch_time + near)
+    )
+    fits = [c for c in within if c.km <= FAR_KM]
+    if fits:
+        newest = max(fits, key=lambda c: (c.observed_at, c.id))
+        return newest.id
+    found = _candidates(session, scope, req)
+    if not found:
+        return None
+
+    def outside(c: _Candidate) -> tuple[float, float, int]:
+        # The windows scale a km against an hour; the smaller breaks a tie the larger leaves
+        # (soundings of one station, or without a position).
+        d, h = c.km / FAR_KM, c.hours / NEAR_H
+        return (max(d, h), min(d, h), -c.id)
+
+    return min(found, key=outside).id
 
 
 def _dataset_fields(sounding: Sounding, row: SoundingRow) -> dict[str, Any]:

@@ -154,6 +154,32 @@ def test_the_dataset_is_the_newest_fitting_sounding_or_the_one_named_and_far_one
     assert "altitude_too_high" in high["warnings"]  # above the sounding's 26 km top
 
 
+def test_a_dataset_time_names_the_sounding_nearest_the_launch_among_those_observed_then(client):
+    # Stations report at the same hours: the echoed dataset sent back picked the
+    # newest id at that time, another continent's sounding.
+    far = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,52.2,0.1", "FAR,2025-06-01T12:00:00Z,40.0,-100.0")
+    assert client.post("/v1/soundings", content=far, headers={"content-type": "text/csv"}).json()["id"] == 2
+    first = client.get("/api/v1/", params=STANDARD).json()["request"]
+    assert first["dataset_id"] == 1 and first["dataset"] == "2025-06-01T12:00:00Z"
+    again = client.get("/api/v1/", params={**STANDARD, "dataset": first["dataset"]}).json()
+    assert again["request"]["dataset_id"] == 1 and again["warnings"] == {}
+    there = {**STANDARD, "launch_latitude": 40.5, "launch_longitude": 260.0, "dataset": "2025-06-01T12:00:00Z"}
+    assert client.get("/api/v1/", params=there).json()["request"]["dataset_station"] == "FAR"
+
+
+def test_latest_without_a_fitting_sounding_falls_back_to_the_nearest_not_the_newest(client):
+    # Both within 12 h of the launch, neither within 300 km: the newest (7000 km away) was taken.
+    later = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,52.2,0.1", "FAR,2025-06-01T18:00:00Z,40.0,-100.0")
+    assert client.post("/v1/soundings", content=later, headers={"content-type": "text/csv"}).status_code == 201
+    east = {**STANDARD, "launch_longitude": 8.0}  # 540 km east of the example station
+    answer = client.get("/api/v1/", params=east).json()
+    assert answer["request"]["dataset_id"] == 1 and "dataset_far_from_launch" in answer["warnings"]
+    # Near in space but a year away in time is not nearer than 400 km away at the launch hour.
+    old = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,52.2,0.1", "OLD,2024-06-01T12:00:00Z,52.2,8.0")
+    assert client.post("/v1/soundings", content=old, headers={"content-type": "text/csv"}).status_code == 201
+    assert client.get("/api/v1/", params=east).json()["request"]["dataset_id"] == 1
+
+
 def test_csv_and_kml_formats(client):
     csv = client.get("/api/v1/", params={**STANDARD, "format": "csv"})
     assert csv.status_code == 200 and csv.headers["content-type"].startswith("text/csv")
