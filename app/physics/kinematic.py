@@ -130,6 +130,20 @@ def descent(start: Point, sea_level_rate_m_s: float, ground_m: float, wind: Wind
     return _stage(start, lambda h: -descent_rate(sea_level_rate_m_s, h), wind, lambda p: ground_m - p.altitude_m, max_s)
 
 
+def descent_time(sea_level_rate_m_s: float, top_m: float, ground_m: float) -> float:
+    """How long Tawhiri's parachute descent takes from ``top_m`` to ``ground_m`` [s]
+    in calm air: the integral of dh / v(h), by Simpson's rule on at most 2000 slices
+    (inf for a rate too small to land in a float's range)."""
+    if top_m <= ground_m:
+        return 0.0
+    n = 2 * max(1, min(1000, math.ceil((top_m - ground_m) / 2.0)))
+    h = np.linspace(ground_m, top_m, n + 1)
+    weights = np.ones(n + 1)
+    weights[1:-1:2], weights[2:-1:2] = 4.0, 2.0
+    root_rho = float(np.dot(weights, [math.sqrt(nasa_grc_density(x)) for x in h])) * (top_m - ground_m) / (3.0 * n)
+    return root_rho / (TAWHIRI_DESCENT_FACTOR * sea_level_rate_m_s)  # a Python float: inf, not a warning
+
+
 def float_(start: Point, until_s: float, wind: Wind) -> list[Point]:
     """Constant altitude, drifting with the wind, until ``until_s`` after launch."""
     return _stage(start, lambda _h: 0.0, wind, lambda p: p.t_s - until_s, max(0.0, until_s - start.t_s) + STEP_S)

@@ -401,8 +401,18 @@ def _kinematic(req: Request, sounding: Sounding) -> tuple[list[dict], dict[str, 
                 f"Invalid value for parameter '{name}': {top} (not above the launch, {launch_m:.0f} m)."
             )
     if req.profile == "standard_profile":
+        # A descent cut off by the time limit would end in the air, looking like a landing:
+        # a rate that cannot land within it is refused, as the climb's is.
+        down_s = K.descent_time(p["descent_rate"], p["burst_altitude"], ground)
+        if down_s > MAX_FLOAT_S:
+            raise request_error(
+                f"Invalid value for parameter 'descent_rate': {p['descent_rate']:g} (the descent from "
+                f"burst_altitude to the ground would take {down_s / 86_400:.3g} days; at most "
+                f"{MAX_FLOAT_S / 86_400:g})."
+            )
         up = K.ascent(start, p["ascent_rate"], p["burst_altitude"], wind)
-        down = K.descent(up[-1], p["descent_rate"], ground, wind, max_s=MAX_FLOAT_S)
+        # The margin: the wind-free quadrature and the RK4 steps differ by well under 1 %.
+        down = K.descent(up[-1], p["descent_rate"], ground, wind, max_s=1.01 * MAX_FLOAT_S)
         stages = [("ascent", up), ("descent", down)]
     else:
         up = K.ascent(start, p["ascent_rate"], p["float_altitude"], wind)

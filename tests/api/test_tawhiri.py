@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.api.routes.soundings import EXAMPLE_SOUNDING
+from app.physics import kinematic as K
 from app.service import tawhiri as T
 from app.settings import Settings
 from app.store.migrate import upgrade
@@ -178,6 +179,24 @@ def test_latest_without_a_fitting_sounding_falls_back_to_the_nearest_not_the_new
     old = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,52.2,0.1", "OLD,2024-06-01T12:00:00Z,52.2,8.0")
     assert client.post("/v1/soundings", content=old, headers={"content-type": "text/csv"}).status_code == 201
     assert client.get("/api/v1/", params=east).json()["request"]["dataset_id"] == 1
+
+
+@pytest.mark.parametrize("rate", ["0.001", "1e-300", "5e-324"])
+def test_a_descent_rate_too_slow_to_land_within_the_limit_is_refused(client, rate):
+    # 0.001 m/s stopped after 10 days at 24 km, looking like a landing.
+    r = client.get("/api/v1/", params={**STANDARD, "descent_rate": rate})
+    assert r.status_code == 400 and r.json()["error"]["type"] == "RequestException"
+    assert "Invalid value for parameter 'descent_rate'" in r.json()["error"]["description"]
+    assert "the descent from burst_altitude to the ground would take" in r.json()["error"]["description"]
+
+
+def test_the_slowest_descent_rate_allowed_lands_on_the_ground(client):
+    # The rate whose calm descent takes the limit exactly, by the same quadrature.
+    slowest = K.descent_time(1.0, 25_000.0, 357.0) / T.MAX_FLOAT_S
+    answer = client.get("/api/v1/", params={**STANDARD, "descent_rate": slowest * 1.0001}).json()
+    assert answer["prediction"][1]["trajectory"][-1]["altitude"] == pytest.approx(357.0)
+    too_slow = client.get("/api/v1/", params={**STANDARD, "descent_rate": slowest * 0.9999})
+    assert too_slow.status_code == 400
 
 
 def test_csv_and_kml_formats(client):

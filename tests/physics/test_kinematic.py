@@ -55,6 +55,14 @@ def test_the_descent_time_is_the_integral_of_dh_over_v():
     assert points[-1].t_s == pytest.approx(expected_s, rel=5e-4)
 
 
+@pytest.mark.parametrize("top, ground, rate", [(30_000.0, 0.0, 5.0), (33_000.0, 357.0, 0.02), (2_510.5, 2_500.0, 6.0)])
+def test_descent_time_is_scipys_quadrature_of_dh_over_v(top, ground, rate):
+    # What the Tawhiri API refuses a too-slow descent_rate by.
+    expected_s, _ = quad(lambda h: 1.0 / K.descent_rate(rate, h), ground, top, points=[11_000.0, 25_000.0], limit=200)
+    assert K.descent_time(rate, top, ground) == pytest.approx(expected_s, rel=1e-5)
+    assert K.descent_time(rate, ground, ground) == 0.0 and K.descent_time(5e-324, top, ground) == float("inf")
+
+
 def test_a_steady_wind_moves_the_balloon_by_u_t_over_r():
     wind = lambda _alt: (10.0, 0.0)  # noqa: E731 - 10 m/s from the west
     start = K.Point(0.0, 50.0, 10.0, 20_000.0)
