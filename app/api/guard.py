@@ -12,7 +12,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 
 from app.api.deps import ANONYMOUS, Caller
-from app.api.problems import problem
+from app.api.problems import error_answer
 from app.logs import get_logger
 from app.settings import ApiKey
 from app.store import ratelimit
@@ -145,8 +145,8 @@ class Guard:
         headers = {k: v for k, v in scope["headers"] if k in (b"content-length", b"authorization", b"x-api-key")}
         size = headers.get(b"content-length", b"").decode("latin-1")
         if size.isdigit() and int(size) > self.max_body_bytes:
-            response = problem(
-                413, "Payload Too Large", f"the body is {size} bytes; the limit is {self.max_body_bytes}"
+            response = error_answer(
+                scope["path"], 413, "Payload Too Large", f"the body is {size} bytes; the limit is {self.max_body_bytes}"
             )
             return await response(scope, receive, send)
         caller = ANONYMOUS
@@ -158,8 +158,11 @@ class Guard:
                 )
                 found = self.keys.get(key)
                 if found is None:
-                    response = problem(
-                        401, "Unauthorized", "an API key is required (Authorization: Bearer KEY or X-API-Key)"
+                    response = error_answer(
+                        scope["path"],
+                        401,
+                        "Unauthorized",
+                        "an API key is required (Authorization: Bearer KEY or X-API-Key)",
                     )
                     response.headers["WWW-Authenticate"] = "Bearer"
                     return await response(scope, receive, send)
@@ -168,7 +171,8 @@ class Guard:
                 client = scope.get("client")
                 wait_s = await self.limiter.wait_s(caller.owner if self.keys else (client[0] if client else "?"))
                 if wait_s:
-                    response = problem(
+                    response = error_answer(
+                        scope["path"],
                         429,
                         "Too Many Requests",
                         f"more than {int(self.limiter.capacity)} requests a minute; retry in {math.ceil(wait_s)} s",
@@ -179,8 +183,11 @@ class Guard:
         if not size and dict(scope["headers"]).get(b"transfer-encoding", b"").lower() == b"chunked":
             receive = await self._buffered(receive)
             if receive is None:
-                response = problem(
-                    413, "Payload Too Large", f"the chunked body exceeds the limit of {self.max_body_bytes} bytes"
+                response = error_answer(
+                    scope["path"],
+                    413,
+                    "Payload Too Large",
+                    f"the chunked body exceeds the limit of {self.max_body_bytes} bytes",
                 )
                 return await response(scope, receive, send)
         return await self.app(scope, receive, send)

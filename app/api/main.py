@@ -1,5 +1,6 @@
 """The HTTP API (FastAPI). Routes parse, call one use case, and answer; every
-error is RFC 9457 problem details naming the field or input line at fault.
+error is RFC 9457 problem details naming the field or input line at fault
+(Tawhiri's error document under /api/v1/, the Tawhiri-compatible API).
 
 This module only assembles the application: the routes are in
 :mod:`app.api.routes` (one module per resource), their dependencies in

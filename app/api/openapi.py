@@ -14,6 +14,7 @@ from pydantic import BaseModel
 from pydantic.json_schema import models_json_schema
 
 from app.api.guard import GUARDED
+from app.api.problems import is_tawhiri
 from app.api.responses import Problem, StudyTable, TrajectoryGeoJSON, TrajectoryTables
 from app.errors import ERROR_TABLE
 
@@ -99,6 +100,24 @@ PROBLEM_HEADERS = {
 }
 
 
+#: Tawhiri's error document, which every error under /api/v1/ answers (app.api.problems.tawhiri_error).
+TAWHIRI_ERROR = {
+    "type": "object",
+    "required": ["error", "metadata"],
+    "properties": {
+        "error": {
+            "type": "object",
+            "required": ["type", "description"],
+            "properties": {
+                "type": {"type": "string", "example": "RequestException"},
+                "description": {"type": "string"},
+            },
+        },
+        "metadata": {"type": "object"},
+    },
+}
+
+
 def problem_schema(status: int) -> dict[str, Any]:
     """The problem document of ``status``: its ``code`` is one of the codes
     app.errors.ERROR_TABLE gives that status (absent for the HTTP layer's
@@ -114,6 +133,17 @@ def problem_response(status: int, description: str | None = None) -> dict[str, A
     out: dict[str, Any] = {
         "description": description or PROBLEM_DESCRIPTIONS[status],
         "content": {PROBLEM_JSON: {"schema": problem_schema(status)}},
+    }
+    if status in PROBLEM_HEADERS:
+        out["headers"] = PROBLEM_HEADERS[status]
+    return out
+
+
+def tawhiri_response(status: int) -> dict[str, Any]:
+    """A guard's error on the Tawhiri-compatible API: Tawhiri's document, the same headers."""
+    out: dict[str, Any] = {
+        "description": PROBLEM_DESCRIPTIONS[status],
+        "content": {"application/json": {"schema": TAWHIRI_ERROR}},
     }
     if status in PROBLEM_HEADERS:
         out["headers"] = PROBLEM_HEADERS[status]
@@ -215,10 +245,9 @@ def document_errors(doc: dict[str, Any], keys_required: bool, rate_limited: bool
             if "requestBody" in op:
                 responses["413"] = problem_response(413, too_large)
             if path.startswith(GUARDED):
-                if keys_required:
-                    responses["401"] = problem_response(401)
-                if rate_limited:
-                    responses["429"] = problem_response(429)
+                for status, given in ((401, keys_required), (429, rate_limited)):
+                    if given:
+                        responses[str(status)] = (tawhiri_response if is_tawhiri(path) else problem_response)(status)
             op["responses"] = dict(sorted(responses.items()))
 
 

@@ -1,16 +1,19 @@
 """Problem details (RFC 9457): the ``problem`` answer and the exception
 handlers. Which status and title a domain error gets is decided in one place,
-:data:`app.errors.ERROR_TABLE`; this module only writes the document."""
+:data:`app.errors.ERROR_TABLE`; this module only writes the document. Under
+/api/v1/ (the Tawhiri-compatible API) the document is Tawhiri's error instead
+(:func:`tawhiri_error`), with the same status and headers."""
 
 from __future__ import annotations
 
 import re
+from datetime import UTC, datetime
 from http import HTTPStatus
 from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, PlainTextResponse, Response
 from sqlalchemy.exc import InterfaceError, OperationalError
 from starlette.exceptions import HTTPException
 from starlette.routing import compile_path
@@ -21,6 +24,10 @@ from app.logs import get_logger
 log = get_logger("api.problems")
 
 PROBLEM = "application/problem+json"
+#: The Tawhiri-compatible API's path: its clients test for "error" in any answer.
+TAWHIRI_PATH = "/api/v1"
+#: Tawhiri's own error types by status; any other is named after its HTTP status.
+TAWHIRI_KINDS = {400: "RequestException", 500: "InternalException"}
 
 
 def problem(status: int, title: str, detail: str, **extra) -> JSONResponse:
@@ -30,6 +37,42 @@ def problem(status: int, title: str, detail: str, **extra) -> JSONResponse:
         status_code=status,
         media_type=PROBLEM,
     )
+
+
+def is_tawhiri(path: str) -> bool:
+    return path == TAWHIRI_PATH or path.startswith(TAWHIRI_PATH + "/")
+
+
+def _utc_now() -> str:
+    return datetime.now(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
+
+
+def tawhiri_error(status: int, description: str, kind: str | None = None, started: str | None = None) -> JSONResponse:
+    """Tawhiri's error answer: ``{"error": {"type", "description"}, "metadata"}``;
+    ``kind`` defaults to Tawhiri's for the status, else e.g. TooManyRequestsException."""
+    if kind is None:
+        try:
+            phrase = HTTPStatus(status).phrase
+        except ValueError:
+            phrase = "Error"
+        kind = TAWHIRI_KINDS.get(status) or phrase.replace(" ", "").replace("-", "") + "Exception"
+    now = _utc_now()
+    return JSONResponse(
+        {
+            "error": {"type": kind, "description": description},
+            "metadata": {"start_datetime": started or now, "complete_datetime": now},
+        },
+        status_code=status,
+    )
+
+
+def _path(request: Request | None) -> str:
+    return "" if request is None else request.scope.get("path", "")  # None: a handler called directly
+
+
+def error_answer(path: str, status: int, title: str, detail: str, **extra) -> JSONResponse:
+    """The error document of ``path``: Tawhiri's under /api/v1/, problem details elsewhere."""
+    return tawhiri_error(status, detail) if is_tawhiri(path) else problem(status, title, detail, **extra)
 
 
 async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -55,11 +98,11 @@ async def invalid_request(_request: Request, exc: RequestValidationError) -> JSO
     )
 
 
-async def stratoplan_error(_request: Request, exc: StratoplanError) -> JSONResponse:
+async def stratoplan_error(request: Request, exc: StratoplanError) -> JSONResponse:
     """Any error of the project, answered as :func:`app.errors.error_info` says,
     naming what is at fault (:func:`app.errors.error_attributes`)."""
     info = error_info(exc)
-    return problem(info.status, info.title, str(exc), code=info.code, **error_attributes(exc))
+    return error_answer(_path(request), info.status, info.title, str(exc), code=info.code, **error_attributes(exc))
 
 
 def route_table(routers: list[tuple[str, Any]]) -> list[tuple[re.Pattern[str], frozenset[str], bool]]:
@@ -105,7 +148,7 @@ async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
             "the body could not be read as JSON: it is not UTF-8, nests deeper than the parser goes, "
             "or holds a number of over 4300 digits"
         )
-    response = problem(exc.status_code, title, detail)
+    response = error_answer(_path(request), exc.status_code, title, detail)
     response.headers.update(exc.headers or {})
     if exc.status_code == 405 and (allow := allowed_methods(request)):
         response.headers["Allow"] = allow
@@ -116,12 +159,13 @@ async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
 DATABASE_RETRY_AFTER_S = 5
 
 
-async def database_unavailable(_request: Request, exc: Exception) -> JSONResponse:
+async def database_unavailable(request: Request, exc: Exception) -> JSONResponse:
     """The database could not be reached or stayed locked (an outage, not the
     client's request): 503 with Retry-After; nothing was stored, so sending
     the same request again (with its Idempotency-Key) is safe."""
     log.warning("database unavailable: %s", str(exc).splitlines()[0][:300])
-    response = problem(
+    response = error_answer(
+        _path(request),
         503,
         "Service Unavailable",
         "the database did not answer (it is down, or locked by another writer); nothing was stored: "
@@ -130,6 +174,14 @@ async def database_unavailable(_request: Request, exc: Exception) -> JSONRespons
     )
     response.headers["Retry-After"] = str(DATABASE_RETRY_AFTER_S)
     return response
+
+
+async def internal_error(request: Request, _exc: Exception) -> Response:
+    """A bug (the server logs its traceback): Tawhiri's InternalException under
+    /api/v1/; elsewhere Starlette's own answer, as without this handler."""
+    if is_tawhiri(_path(request)):
+        return tawhiri_error(500, "internal error")
+    return PlainTextResponse("Internal Server Error", status_code=500)
 
 
 def add_handlers(app: FastAPI) -> None:
@@ -142,3 +194,4 @@ def add_handlers(app: FastAPI) -> None:
     app.exception_handler(StratoplanError)(stratoplan_error)
     for outage in (OperationalError, InterfaceError):
         app.exception_handler(outage)(database_unavailable)
+    app.exception_handler(Exception)(internal_error)

@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy.exc import OperationalError
 
+from app import scenarios
 from app.api.main import create_app
 from app.api.routes.soundings import EXAMPLE_SOUNDING
 from app.physics import kinematic as K
@@ -345,3 +347,55 @@ def test_winds_that_stop_low_or_are_missing_are_warned(client):
     assert "drifts with none" in warned["calm"]["dataset_no_wind"]["description"]
     intact = client.get("/api/v1/", params={**STANDARD, "dataset": 1}).json()
     assert "dataset_wind_top" not in intact["warnings"] and "dataset_no_wind" not in intact["warnings"]
+
+
+def _tawhiri_error(r, status: int, kind: str | None = None) -> dict:
+    assert r.status_code == status and r.headers["content-type"] == "application/json", r.text
+    body = r.json()
+    assert set(body) == {"error", "metadata"} and set(body["error"]) == {"type", "description"}
+    assert kind is None or body["error"]["type"] == kind
+    return body
+
+
+def test_every_error_under_api_v1_is_tawhiris_shape_with_its_status_and_headers(tmp_path, monkeypatch):
+    # Tawhiri clients test "error" in the answer: a 401, 429, 405, unknown path or 500
+    # came back as problem details (or text), which they could not read.
+    url = f"sqlite:///{tmp_path}/errors.db"
+    upgrade(url)
+    c = TestClient(
+        create_app(Settings(database_url=url, api_keys="a:ka", rate_limit_per_minute=2)),
+        raise_server_exceptions=False,
+    )
+    unkeyed = c.get("/api/v1/", params=STANDARD)
+    _tawhiri_error(unkeyed, 401, "UnauthorizedException")
+    assert unkeyed.headers["www-authenticate"] == "Bearer"
+    key = {"X-API-Key": "ka"}
+    not_allowed = c.post("/api/v1/", params=STANDARD, headers=key)
+    assert _tawhiri_error(not_allowed, 405, "MethodNotAllowedException") and not_allowed.headers["allow"] == "GET"
+    _tawhiri_error(c.get("/api/v1/nowhere", headers=key), 404, "NotFoundException")
+    limited = c.get("/api/v1/", params=STANDARD, headers=key)
+    _tawhiri_error(limited, 429, "TooManyRequestsException")
+    assert int(limited.headers["retry-after"]) >= 1
+    # stratoplan's own API keeps problem details.
+    assert c.get("/v1/soundings").headers["content-type"] == "application/problem+json"
+
+    c = TestClient(create_app(Settings(database_url=url)), raise_server_exceptions=False)
+    assert c.get("/v1/nowhere").headers["content-type"] == "application/problem+json"
+
+    def bug(*_args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(T, "predict", bug)
+    crash = c.get("/api/v1/", params=STANDARD)
+    assert _tawhiri_error(crash, 500, "InternalException")["error"]["description"] == "internal error"
+
+    def outage(*_args):
+        raise OperationalError("SELECT 1", {}, Exception("database is locked"))
+
+    monkeypatch.setattr(T, "predict", outage)
+    away = c.get("/api/v1/", params=STANDARD)
+    _tawhiri_error(away, 503, "ServiceUnavailableException")
+    assert away.headers["retry-after"] == "5"
+    monkeypatch.setattr(scenarios, "bundled_names", bug)  # a bug under /v1 answers as Starlette does, as before
+    other = c.get("/v1/scenarios")
+    assert other.status_code == 500 and other.text == "Internal Server Error"

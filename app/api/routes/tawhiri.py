@@ -9,6 +9,8 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 
 from app.api.deps import DB, Who
+from app.api.openapi import TAWHIRI_ERROR
+from app.api.problems import tawhiri_error
 from app.service import tawhiri as T
 
 router = APIRouter(tags=["tawhiri"])
@@ -52,19 +54,6 @@ ANSWER = {
         "warnings": {"type": "object", "description": "{name: {count, description}}"},
     },
 }
-ERROR = {
-    "type": "object",
-    "properties": {
-        "error": {
-            "type": "object",
-            "properties": {
-                "type": {"type": "string", "example": "RequestException"},
-                "description": {"type": "string"},
-            },
-        },
-        "metadata": {"type": "object"},
-    },
-}
 OPENAPI = {
     "parameters": [
         _param("launch_latitude", "Launch latitude [deg], -90 to 90", example=50.22, required=True),
@@ -100,15 +89,15 @@ OPENAPI = {
         },
         "400": {
             "description": "RequestException: a missing or invalid parameter",
-            "content": {"application/json": {"schema": ERROR}},
+            "content": {"application/json": {"schema": TAWHIRI_ERROR}},
         },
         "404": {
             "description": "InvalidDatasetException: no such sounding",
-            "content": {"application/json": {"schema": ERROR}},
+            "content": {"application/json": {"schema": TAWHIRI_ERROR}},
         },
         "422": {
             "description": "PredictionException: the plan cannot be flown",
-            "content": {"application/json": {"schema": ERROR}},
+            "content": {"application/json": {"schema": TAWHIRI_ERROR}},
         },
     },
 }
@@ -126,13 +115,7 @@ def tawhiri(request: Request, session: DB, who: Who) -> Response:
         q = request.query_params
         answer, fmt = T.predict(session, {k: q.getlist(k)[0] for k in q.keys()}, who.scope)
     except T.TawhiriError as exc:
-        return JSONResponse(
-            {
-                "error": {"type": exc.kind, "description": exc.message},
-                "metadata": {"start_datetime": started, "complete_datetime": _stamp()},
-            },
-            status_code=exc.status,
-        )
+        return tawhiri_error(exc.status, exc.message, exc.kind, started)
     if fmt == "csv":
         name = T.csv_filename(answer)
         return PlainTextResponse(
