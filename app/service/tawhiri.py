@@ -288,14 +288,20 @@ def _latest_id(session: Session, scope: str | None, req: Request) -> int | None:
     return min(found, key=outside).id
 
 
-def _dataset_fields(sounding: Sounding, row: SoundingRow) -> dict[str, Any]:
+def dataset_hour(t: datetime) -> str:
+    """A time as Tawhiri writes a dataset (``%Y-%m-%dT%H:00:00Z``): to the nearest
+    hour, so the window a dataset time names (30 min each side) holds it."""
+    t = t.astimezone(UTC) + timedelta(minutes=30)
+    return t.strftime("%Y-%m-%dT%H:00:00Z")
+
+
+def _dataset_fields(req: Request, sounding: Sounding, row: SoundingRow) -> dict[str, Any]:
     """The ``request`` fragment's dataset: its observation time as Tawhiri
-    writes a dataset, and (extensions) the sounding's id and station."""
-    return {
-        "dataset": rfc3339(sounding.observed_at) if sounding.observed_at else None,
-        "dataset_id": row.id,
-        "dataset_station": sounding.station,
-    }
+    writes a dataset (a sounding without one: the launch hour, which
+    ``_warnings`` says), and (extensions) the sounding's id and station."""
+    # Clients parse it as a time (chasemapper drops a prediction whose dataset is null).
+    when = sounding.observed_at or req.launch_time.replace(minute=0, second=0, microsecond=0)
+    return {"dataset": dataset_hour(when), "dataset_id": row.id, "dataset_station": sounding.station}
 
 
 def _warnings(req: Request, sounding: Sounding, top_m: float) -> dict[str, dict[str, Any]]:
@@ -361,13 +367,19 @@ def predict(session: Session, params: Mapping[str, str], scope: str | None) -> t
         prediction, echo, warnings = _physics(session, req, sounding, scope)
     else:
         prediction, echo, warnings = _kinematic(req, sounding)
+    if sounding.observed_at is None:  # either profile: the echoed dataset is not the sounding's
+        warnings["dataset_time_unknown"] = {
+            "count": 1,
+            "description": "the sounding has no observation time: the request's dataset is the launch hour; "
+            "ask for this sounding again by its dataset_id, not that time",
+        }
     request = {
         "profile": req.profile,
         "launch_latitude": req.launch_latitude,
         "launch_longitude": req.launch_longitude,
         "launch_datetime": rfc3339(req.launch_time),
         **echo,
-        **_dataset_fields(sounding, row),
+        **_dataset_fields(req, sounding, row),
         "format": req.fmt,
         "version": 1,
     }
@@ -563,14 +575,10 @@ def csv_text(answer: dict[str, Any]) -> str:
 
 def csv_filename(answer: dict[str, Any]) -> str:
     """The CSV's file name as SondeHub's predictor names it: launch time, site,
-    profile and dataset time (a sounding without one: its id)."""
+    profile and dataset time."""
     req = answer["request"]
     launch = datetime.fromisoformat(req["launch_datetime"].replace("Z", "+00:00"))
-    dataset = (
-        datetime.fromisoformat(req["dataset"].replace("Z", "+00:00")).strftime("%Y%m%d%HZ")
-        if req.get("dataset")
-        else f"sounding{req.get('dataset_id')}"
-    )
+    dataset = datetime.fromisoformat(req["dataset"].replace("Z", "+00:00")).strftime("%Y%m%d%HZ")
     return (
         f"{launch:%Y%m%d-%H%M%SZ}_{req['launch_latitude']:.4f}_{req['launch_longitude']:.4f}_"
         f"{req['profile']}_{dataset}.csv"

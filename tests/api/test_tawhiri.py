@@ -201,6 +201,25 @@ def test_the_slowest_descent_rate_allowed_lands_on_the_ground(client):
     assert too_slow.status_code == 400
 
 
+def test_the_echoed_dataset_is_always_a_time_in_tawhiris_format(client):
+    # A sounding without an observation time echoed "dataset": null, which chasemapper
+    # parses as a time: it dropped the prediction.
+    timeless = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,", "TIMELESS,,")
+    sid = client.post("/v1/soundings", content=timeless, headers={"content-type": "text/csv"}).json()["id"]
+    launch = {**STANDARD, "launch_datetime": "2025-06-01T11:40:00Z", "dataset": sid}
+    answer = client.get("/api/v1/", params=launch).json()
+    assert answer["request"]["dataset"] == "2025-06-01T11:00:00Z" and answer["request"]["dataset_id"] == sid
+    assert "launch hour" in answer["warnings"]["dataset_time_unknown"]["description"]
+    name = client.get("/api/v1/", params={**launch, "format": "csv"}).headers["content-disposition"]
+    assert name.endswith('_standard_profile_2025060111Z.csv"')
+    # A time off the hour is written to the nearest hour, whose window holds it when sent back.
+    late = EXAMPLE_SOUNDING.replace("EXAMPLE,2025-06-01T12:00:00Z,", "LATE,2025-06-01T23:45:00Z,")
+    late_id = client.post("/v1/soundings", content=late, headers={"content-type": "text/csv"}).json()["id"]
+    echoed = client.get("/api/v1/", params={**STANDARD, "dataset": late_id}).json()["request"]["dataset"]
+    assert echoed == "2025-06-02T00:00:00Z"
+    assert client.get("/api/v1/", params={**STANDARD, "dataset": echoed}).json()["request"]["dataset_id"] == late_id
+
+
 def test_csv_and_kml_formats(client):
     csv = client.get("/api/v1/", params={**STANDARD, "format": "csv"})
     assert csv.status_code == 200 and csv.headers["content-type"].startswith("text/csv")
