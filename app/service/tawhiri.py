@@ -59,6 +59,8 @@ PLAN_FIELD_PARAMETER = {
     "launch_site.longitude_deg": "launch_longitude",
     "launch_site.elevation_m": "launch_altitude",
 }
+#: A float ends when it leaves this fraction of its apex altitude for good, and a fall to the ground follows.
+FLOAT_BAND = 0.01
 _GEOD = Geod(ellps="WGS84")
 
 
@@ -505,7 +507,8 @@ def _physics(
         raise TawhiriError("PredictionException", str(exc), 422) from None
     stages = []
     tables = pred.trajectories()
-    for body_name, cols in tables.items():
+    # The payload's stages first (what a chase tool follows), then any other body's.
+    for body_name, cols in sorted(tables.items(), key=lambda item: item[0] != "payload"):
         events = [e for e in pred.events if e.body == body_name]
         stages.extend(_body_stages(body_name, cols, events, req.launch_time))
     warnings = {f"stratoplan_{i}": {"count": 1, "description": w} for i, w in enumerate(pred.warnings, start=1)}
@@ -532,6 +535,14 @@ def _body_stages(body: str, cols: dict[str, np.ndarray], events, launch: datetim
         elif e.kind == "float_apex":
             cuts.append((e.time_s, "float"))
     cuts.sort()
+    apex = next((e for e in events if e.kind == "float_apex"), None)
+    if apex is not None and any(e.kind == "landing" for e in events) and cuts[-1][1] == "float":
+        # A float that sinks to the ground (sunset, no ballast) has no event of its own:
+        # its fall is a descent from the last time it was within the float band (1 %
+        # of the apex altitude, the band the metrics' time_to_float enters).
+        held = np.nonzero((t >= apex.time_s) & (np.abs(alt - apex.altitude_m) <= FLOAT_BAND * apex.altitude_m))[0]
+        if len(held) and held[-1] < len(t) - 1:
+            cuts.append((float(t[held[-1]]), "descent"))
     out: list[dict[str, Any]] = []
     for i, (t0, name) in enumerate(cuts):
         t1 = cuts[i + 1][0] if i + 1 < len(cuts) else math.inf

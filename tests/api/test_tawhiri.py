@@ -313,7 +313,14 @@ def test_the_stratoplan_profile_flies_a_plan_with_a_stage_per_body_and_phase(cli
     assert r.status_code == 200, r.text
     answer = r.json()
     stages = [(s["stage"], s["body"]) for s in answer["prediction"]]
-    assert stages == [("ascent", "payload"), ("float", "payload"), ("ascent", "tow"), ("descent", "tow")]
+    # Isothermal, the float does not hold (it vents on the overshoot) and sinks to the ground: a descent.
+    assert stages == [
+        ("ascent", "payload"),
+        ("float", "payload"),
+        ("descent", "payload"),
+        ("ascent", "tow"),
+        ("descent", "tow"),
+    ]
     assert answer["warnings"]["verdict"]["description"] in ("GO", "NO-GO")
     assert answer["request"]["plan_name"] == "paper-exp1-dual"
     # A point a minute, as Tawhiri steps, and each stage's last (the plan's own 10 s made
@@ -331,6 +338,28 @@ def test_the_stratoplan_profile_flies_a_plan_with_a_stage_per_body_and_phase(cli
     assert missing.status_code == 400 and missing.json()["error"]["type"] == "RequestException"
     both = client.get("/api/v1/", params={**params, "profile": "stratoplan"})
     assert both.status_code == 400 and "exactly one of plan_id, scenario" in both.json()["error"]["description"]
+
+
+def test_a_float_that_sinks_to_the_ground_ends_in_a_payload_descent_stage(client):
+    # The thermal float sinks after sunset and lands: that fall was labelled "float" down
+    # to the ground, and the first "descent" a client found was the tow's.
+    params = {k: STANDARD[k] for k in ("launch_latitude", "launch_longitude", "launch_datetime", "launch_altitude")}
+    r = client.get("/api/v1/", params={**params, "profile": "stratoplan", "scenario": "paper-exp1-dual"})
+    assert r.status_code == 200, r.text
+    prediction = r.json()["prediction"]
+    assert [(s["stage"], s["body"]) for s in prediction] == [
+        ("ascent", "payload"),
+        ("float", "payload"),
+        ("descent", "payload"),
+        ("ascent", "tow"),
+        ("descent", "tow"),
+    ]
+    _, floating, falling = prediction[:3]
+    top = floating["trajectory"][0]["altitude"]
+    assert all(abs(p["altitude"] - top) <= 0.01 * top for p in floating["trajectory"])
+    assert falling["trajectory"][0] == floating["trajectory"][-1]
+    assert falling["trajectory"][-1]["altitude"] == pytest.approx(357.0, abs=1.0)
+    assert next(s for s in prediction if s["stage"] == "descent")["body"] == "payload"
 
 
 def test_another_keys_soundings_are_not_a_dataset(tmp_path):
