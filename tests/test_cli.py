@@ -114,7 +114,8 @@ def test_inflate_json(capsys):
     b = doc["balloons"][0]
     assert set(b) == {"name", "gas_mass_kg", "launch_volume_m3", "gross_lift_kg", "neck_lift_kg", "free_lift_kg"}
     assert doc["predicted_float_altitude_m"] == pytest.approx(26_700.0, abs=1.0)
-    assert b["gross_lift_kg"] - b["neck_lift_kg"] == pytest.approx(1.5)  # the envelope
+    # The envelope, weighed in kg-force at the 250 m site (g/g0 = 1 - 7.9e-5)
+    assert b["gross_lift_kg"] - b["neck_lift_kg"] == pytest.approx(1.5 * (1 - 7.9e-5), abs=1e-5)
 
 
 def test_inflate_to_an_altitude_the_envelope_cannot_reach_says_so(capsys):

@@ -25,7 +25,7 @@ from app.errors import EquilibriumError
 
 from . import kernel as K
 from . import packing as L
-from .atmosphere import Environment
+from .atmosphere import Environment, gravity
 from .constants import STANDARD_GRAVITY
 from .roots import brentq
 from .system import BALLOON_TYPES, LatexBalloon, Stack, ZeroPressureBalloon
@@ -270,10 +270,16 @@ def gas_for_stack_ascent_rate(
 
 @dataclass(frozen=True)
 class BalloonLift:
-    """Launch quantities a crew fills to, for one balloon.
+    """Launch quantities a crew fills to, for one balloon with the load it
+    carries directly (:meth:`Stack.load_below`), on the pad in calm air: the
+    state the fill rules solve in.
 
-    gross_lift_kg = buoyancy / g0; neck_lift_kg = gross - envelope mass;
-    free_lift_kg = neck lift - the load it carries directly.
+    Lifts are forces at the site in kg-force (divided by g0), each component
+    weighed at its own g(z): gross_lift_kg = buoyancy / g0; neck_lift_kg =
+    (buoyancy - envelope weight) / g0; free_lift_kg = the kernel's net force on
+    the balloon and its load / g0, what :func:`gas_for_free_lift` fills to. So
+    free lift = neck lift - the load's weight in kg-force, which above sea level
+    is a little less than its mass (g/g0 = 0.9996 at 1260 m).
     """
 
     name: str
@@ -284,23 +290,33 @@ class BalloonLift:
     free_lift_kg: float
 
 
-def lift_report(stack: Stack, environment: Environment, altitude_m: float = 0.0) -> list[BalloonLift]:
-    """Gross, neck and free lift of each balloon of a stack at launch."""
-    fb = ForceBalance(stack, environment, altitude_m)
-    y = fb.y0.copy()
-    y[2] = altitude_m
+def balloon_lift(stack: Stack, balloon: str, environment: Environment, altitude_m: float = 0.0) -> BalloonLift:
+    """Gross, neck and free lift of ``balloon`` and its direct load with the
+    load's reference at ``altitude_m`` (:class:`BalloonLift`)."""
+    sub = stack.load_below(balloon)
+    c = sub.components[0]
+    assert isinstance(c, BALLOON_TYPES)  # load_below starts at the balloon
+    fb = ForceBalance(sub, environment.without_wind(), altitude_m)
+    y = fb.state(altitude_m, vent=False)  # as _solve_gas evaluates it
     aux = fb.diagnostics(y)
-    out = []
-    for i, c in enumerate(stack.components):
-        if not isinstance(c, BALLOON_TYPES):
-            continue
-        gross = aux[i, L.A_BUOY] / STANDARD_GRAVITY
-        neck = gross - c.envelope_mass_kg
-        load = stack.carried_mass_kg(c.name)
-        out.append(
-            BalloonLift(c.name, c.gas_mass_kg, float(aux[i, L.A_VOL]), float(gross), float(neck), float(neck - load))
-        )
-    return out
+    buoyancy = float(aux[0, L.A_BUOY])
+    envelope_weight = c.envelope_mass_kg * float(gravity(aux[0, L.A_ALT]))
+    return BalloonLift(
+        c.name,
+        c.gas_mass_kg,
+        float(aux[0, L.A_VOL]),
+        buoyancy / STANDARD_GRAVITY,
+        (buoyancy - envelope_weight) / STANDARD_GRAVITY,
+        fb.net_lift_kg(altitude_m, vent=False),
+    )
+
+
+def lift_report(stack: Stack, environment: Environment, altitude_m: float = 0.0) -> list[BalloonLift]:
+    """Gross, neck and free lift of each balloon of a stack at launch, top to
+    bottom (:func:`balloon_lift`)."""
+    return [
+        balloon_lift(stack, c.name, environment, altitude_m) for c in stack.components if isinstance(c, BALLOON_TYPES)
+    ]
 
 
 def max_volume_for_float(

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from app.physics.atmosphere import Environment, standard_atmosphere
+from app.physics.constants import EARTH_RADIUS
 from app.physics.equilibrium import (
     EquilibriumError,
     burst_altitude,
@@ -107,6 +108,25 @@ def test_a_ballast_hopper_is_part_of_the_load():
     lift = lift_report(s.with_gas_mass("b", gas_for_free_lift(s, "b", ENV, 1.0)), ENV)[0]
     assert lift.free_lift_kg == pytest.approx(1.0, abs=1e-6)
     assert lift.neck_lift_kg == pytest.approx(2.8, abs=1e-6)
+
+
+def test_a_high_site_reports_the_lift_it_was_filled_to():
+    # Review finding: at 1500 m a fill for 1.000 kg of free lift was reported as 0.9989 kg
+    # (buoyancy at g(z) / g0 less the masses as kilograms), and the NASA balloon's 40 kg at
+    # 1260 m as 39.848 kg. The convention (BalloonLift): forces at the site / g0, each mass
+    # at its own g(z) = g0 (R_E / (R_E + z))^2 (the kernel's gravity, physics-model.md):
+    # the neck lift less the free lift is the load's weight in kg-force, not its mass.
+    z = 1500.0
+    s = Stack((LatexBalloon("b", 1.2, 8.63, 1.0), Parachute("c", 0.1, 1.0), Payload("p", 1.0, rope_above_m=10.0)))
+    lift = lift_report(s.with_gas_mass("b", gas_for_free_lift(s, "b", ENV, 1.0, z)), ENV, z)[0]
+    assert lift.free_lift_kg == pytest.approx(1.0, abs=1e-9)
+
+    def g_ratio(h):
+        return (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2
+
+    load_kgf = 1.0 * g_ratio(z) + 0.1 * g_ratio(z + 10.0)  # the parachute hangs 10 m above the payload
+    assert lift.neck_lift_kg - lift.free_lift_kg == pytest.approx(load_kgf, abs=1e-9)
+    assert load_kgf == pytest.approx(1.1 - 5.2e-4, abs=1e-5)  # half a gram lighter than its mass
 
 
 def test_burst_altitude_is_where_the_diameter_reaches_burst():

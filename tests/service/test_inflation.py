@@ -121,9 +121,10 @@ def test_tow_ascent_rate_and_free_lift_targets():
     assert _fly(plan, report)["initial_ascent_rate_m_s"] == pytest.approx(3.0, rel=0.02)
     report = plan_inflation(plan, targets_from(tow_free_lift_kg=0.3))
     tow = report["balloons"][0]
-    assert tow["free_lift_kg"] == pytest.approx(0.3, abs=1e-3)  # the report's row is what was asked
-    # free lift = neck lift - the tow's direct load (its 0.05 kg parachute and the 0.3 kg release unit)
-    assert tow["neck_lift_kg"] - tow["free_lift_kg"] == pytest.approx(0.35)
+    assert tow["free_lift_kg"] == pytest.approx(0.3, abs=1e-9)  # the report's row is what was asked
+    # free lift = neck lift - the tow's direct load (its 0.05 kg parachute and the 0.3 kg release unit),
+    # weighed in kg-force at the 250 m site: g/g0 = 1 - 7.9e-5
+    assert tow["neck_lift_kg"] - tow["free_lift_kg"] == pytest.approx(0.35 * (1 - 7.9e-5), abs=1e-6)
 
 
 def test_a_launch_rate_inside_the_drag_crisis_is_filled_past_it_with_a_warning():
