@@ -250,6 +250,17 @@ def gas_for_free_lift(
     return _solve_gas(stack.load_below(balloon), balloon, environment, altitude_m, free_lift_kg, 0.0)
 
 
+def gas_for_neck_lift(
+    stack: Stack, balloon: str, environment: Environment, neck_lift_kg: float, altitude_m: float = 0.0
+) -> float:
+    """Gas [kg] for ``balloon`` so that its neck lift (:func:`balloon_lift`) is
+    ``neck_lift_kg`` at ``altitude_m``: the free lift left over its direct
+    load's weight, which the gas does not change (the load hangs below it)."""
+    probe = balloon_lift(stack.with_gas_mass(balloon, 1.0), balloon, environment, altitude_m)
+    load_kgf = probe.neck_lift_kg - probe.free_lift_kg
+    return gas_for_free_lift(stack, balloon, environment, neck_lift_kg - load_kgf, altitude_m)
+
+
 def gas_for_ascent_rate(
     stack: Stack, balloon: str, environment: Environment, ascent_rate_m_s: float, altitude_m: float = 0.0
 ) -> float:

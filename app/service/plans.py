@@ -261,8 +261,7 @@ def _fill(stack, i, c, environment, ground):
         if c.free_lift_kg is not None:
             m = eq.gas_for_free_lift(stack, c.name, environment, c.free_lift_kg, ground)
         elif c.neck_lift_kg is not None:
-            load = stack.carried_mass_kg(c.name)
-            m = eq.gas_for_free_lift(stack, c.name, environment, c.neck_lift_kg - load, ground)
+            m = eq.gas_for_neck_lift(stack, c.name, environment, c.neck_lift_kg, ground)
         elif c.ascent_rate_scope == "stack":
             m = eq.gas_for_stack_ascent_rate(stack, c.name, environment, c.ascent_rate_m_s, ground)
         else:

@@ -18,6 +18,7 @@ from app.physics.equilibrium import (
     float_altitude,
     gas_for_ascent_rate,
     gas_for_free_lift,
+    gas_for_neck_lift,
     lift_report,
     max_volume_for_float,
     minimum_gas_mass,
@@ -127,6 +128,15 @@ def test_a_high_site_reports_the_lift_it_was_filled_to():
     load_kgf = 1.0 * g_ratio(z) + 0.1 * g_ratio(z + 10.0)  # the parachute hangs 10 m above the payload
     assert lift.neck_lift_kg - lift.free_lift_kg == pytest.approx(load_kgf, abs=1e-9)
     assert load_kgf == pytest.approx(1.1 - 5.2e-4, abs=1e-5)  # half a gram lighter than its mass
+
+
+def test_a_neck_lift_fill_reports_its_neck_lift_at_a_high_site():
+    # The neck lift rule took the load as its mass (neck - 1.1 kg of free lift): at 1500 m
+    # its report read 0.5 g short. Solved on the report's own neck lift it reads what was asked.
+    z = 1500.0
+    s = Stack((LatexBalloon("b", 1.2, 8.63, 1.0), Parachute("c", 0.1, 1.0), Payload("p", 1.0, rope_above_m=10.0)))
+    lift = lift_report(s.with_gas_mass("b", gas_for_neck_lift(s, "b", ENV, 2.1, z)), ENV, z)[0]
+    assert lift.neck_lift_kg == pytest.approx(2.1, abs=1e-9)
 
 
 def test_burst_altitude_is_where_the_diameter_reaches_burst():

@@ -21,6 +21,7 @@ from app.physics.atmosphere import standard_atmosphere
 from app.physics.constants import UNIVERSAL_GAS_CONSTANT
 from app.physics.gas import HELIUM
 from app.schemas.inflation import InflationReport, InflationTargets
+from app.schemas.plan import LaunchPlan
 from app.service import plans
 from app.service.inflation import inflation_response, plan_inflation, plan_json, plan_with_fills, targets_from
 
@@ -418,3 +419,15 @@ def test_time_to_float_finds_a_slow_end_that_floats():
     d["options"]["thermal"] = False
     out = plan_inflation(scenarios.parse_plan(json.dumps(d)), InflationTargets(time_to_float_s=8000.0))
     assert out["predicted_time_to_float_s"] == pytest.approx(8000.0, rel=0.02)
+
+
+def test_a_neck_lift_plan_at_a_high_site_reports_that_neck_lift():
+    # A crew's neck-lift fill at 1500 m: the inflation report's neck lift is what the plan asked
+    # (it read 0.5 g short when the rule took the 1.1 kg load as its mass, not its weight at g(z)).
+    d = _dict("weather-balloon-totex-1200")
+    d["launch_site"]["elevation_m"] = 1500.0
+    d["stack"][0].update(ascent_rate_m_s=None, neck_lift_kg=2.6)
+    plan = LaunchPlan.model_validate(d)
+    env = plans.build_environment(plan)
+    lift = eq.lift_report(plans.build_system(plan, env).stack, env, 1500.0)[0]
+    assert lift.neck_lift_kg == pytest.approx(2.6, abs=1e-9)
