@@ -330,6 +330,31 @@ def lift_report(stack: Stack, environment: Environment, altitude_m: float = 0.0)
     ]
 
 
+@dataclass(frozen=True)
+class StackLift:
+    """A whole stack on the pad, in kg-force (:class:`BalloonLift`'s convention):
+    gross_lift_kg, the balloons' buoyancy / g0; weight_kg, every component's
+    weight at its own g(z) / g0; free_lift_kg = gross - weight, the kernel's
+    net force / g0."""
+
+    gross_lift_kg: float
+    weight_kg: float
+    free_lift_kg: float
+
+
+def stack_lift(stack: Stack, environment: Environment, altitude_m: float = 0.0) -> StackLift:
+    """Gross lift, weight and free lift of the whole stack at rest with its
+    reference at ``altitude_m`` (calm air; a full zero-pressure balloon vented,
+    as :func:`float_altitude` weighs it)."""
+    fb = ForceBalance(stack, environment.without_wind(), altitude_m)
+    y = fb.state(altitude_m)
+    aux = fb.diagnostics(y)
+    gross = float(sum(aux[i, L.A_BUOY] for i, c in enumerate(stack.components) if isinstance(c, BALLOON_TYPES)))
+    gross /= STANDARD_GRAVITY
+    free = fb.net_lift_kg(altitude_m)
+    return StackLift(gross, gross - free, free)
+
+
 def max_volume_for_float(
     stack: Stack, balloon: str, environment: Environment, float_altitude_m: float, launch_elevation_m: float = 0.0
 ) -> float:

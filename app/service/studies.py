@@ -118,38 +118,32 @@ def run_point(ctx: StudyContext, spec: StudySpec, index: int, values: tuple[floa
     out["metrics"] = {m: got.get(m) for m in spec.metrics}
     if got.get("lifts_off") is False:  # blank metrics need a reason beside them
         system = P.build_system(plan, ctx.environment)
+        ground = plan.launch_site.elevation_m
         if spec.mode == "equilibrium":
-            out["error"] = why_grounded(P.station_stack(system), "the station")
+            out["error"] = why_grounded(P.station_stack(system), ctx.environment, ground, "the station")
         else:
             # A balloon filled past its burst diameter bursts on the pad, whatever its lift: the flight says so.
-            out["error"] = got.get("grounded_because") or why_grounded(system.stack)
+            out["error"] = got.get("grounded_because") or why_grounded(system.stack, ctx.environment, ground)
     return out
 
 
-def _mass_kg(components) -> float:
-    return sum(c.mass_kg + getattr(c, "container_mass_kg", 0.0) for c in components)
-
-
-def _gas_lift_kg(components) -> float:
-    """Gross lift of the components' gas at the air's temperature and pressure [kg]."""
-    return sum(c.gas_mass_kg * c.gas.lift_per_kg for c in components if isinstance(c, BALLOON_TYPES))
-
-
-def why_grounded(stack: Stack, what: str = "the stack") -> str:
-    """Why a stack stays on the pad, in masses: what it weighs against what its
-    gas lifts, and for a dual stack the tow part's own balance (its balloon,
-    parachute and release unit against the tow gas)."""
-    comps = stack.components
+def why_grounded(stack: Stack, environment: Environment, ground_m: float, what: str = "the stack") -> str:
+    """Why a stack stays on the pad: what it weighs against what its gas lifts
+    (the kernel's force balance, :func:`equilibrium.stack_lift`, in kg-force),
+    and for a dual stack the tow part's own balance (its balloon, parachute and
+    release unit against the tow gas)."""
+    whole = eq.stack_lift(stack, environment, ground_m)
     text = (
-        f"{what} cannot lift off: it weighs {_mass_kg(comps):.3g} kg and its gas lifts "
-        f"{_gas_lift_kg(comps):.3g} kg at launch"
+        f"{what} cannot lift off: it weighs {whole.weight_kg:.3f} kg and its gas lifts "
+        f"{whole.gross_lift_kg:.3f} kg at launch (net lift {whole.free_lift_kg:.4f} kg)"
     )
     ri = stack.release_index
     if ri is not None:
-        tow = comps[: ri + 1]
+        comps = stack.components[: ri + 1]
+        tow = eq.stack_lift(Stack(comps), environment, ground_m)
         text += (
-            f"; tow hardware ({', '.join(c.name for c in tow)}) {_mass_kg(tow):.3g} kg, "
-            f"its gas lifts {_gas_lift_kg(tow):.3g} kg"
+            f"; tow hardware ({', '.join(c.name for c in comps)}) weighs {tow.weight_kg:.3f} kg, "
+            f"its gas lifts {tow.gross_lift_kg:.3f} kg"
         )
     return text
 

@@ -54,8 +54,39 @@ def test_a_grounded_point_says_why_in_masses(fig21_22):
     grounded = [p for p in fig21_22["points"] if not p["metrics"]["lifts_off"]]
     assert grounded and all(p["error"] and p["error"].startswith("the stack cannot lift off") for p in grounded)
     # exp. 1's tow hardware: 0.7 kg balloon, 0.05 kg parachute, 0.3 kg release unit (the scenario file).
-    assert all("tow hardware (tow_balloon, tow_parachute, release_unit) 1.05 kg" in p["error"] for p in grounded)
+    # Weighed in kg-force at the 250 m site (g/g0 = 1 - 7.9e-5).
+    assert all(
+        "tow hardware (tow_balloon, tow_parachute, release_unit) weighs 1.050 kg" in p["error"] for p in grounded
+    )
     assert all(p["error"] is None for p in fig21_22["points"] if p["metrics"]["lifts_off"])
+
+
+def test_a_grounded_stack_weighs_more_than_its_gas_lifts():
+    # Review finding: a Totex 1200 filled 0.5 % below lift-off in humid July air at Nashville
+    # (kernel net lift -0.0115 kg) "weighs 2.3 kg and its gas lifts 2.32 kg": a lift of
+    # (M_air/M_gas - 1) kg per kg of gas leaves out that moist air is lighter (its virtual
+    # temperature; Wallace & Hobbs 2006, eq. 3.60). The message now gives the kernel's
+    # figures, so weight - lift is minus the net lift it cannot lift off with.
+    import re
+
+    from app.physics import equilibrium as eq
+    from app.physics.atmosphere import Environment
+    from app.physics.system import LatexBalloon, Parachute, Payload, Stack
+
+    humid = Environment.from_levels(
+        [180.0, 2000.0, 6000.0], [305.9, 292.0, 265.0], [99232.0, 80000.0, 47000.0], dewpoint_K=[297.0, 285.0, 250.0]
+    )
+    s = Stack((LatexBalloon("balloon", 1.2, 8.63, 1.0), Parachute("chute", 0.1, 1.0), Payload("payload", 1.0)))
+    s = s.with_gas_mass("balloon", 0.995 * eq.minimum_gas_mass(s, "balloon", humid, 180.0))
+    net = eq.net_lift_kg(s, humid, 180.0)
+    assert net < 0.0
+    text = St.why_grounded(s, humid, 180.0)
+    weight, lift = (float(x) for x in re.search(r"weighs ([\d.]+) kg and its gas lifts ([\d.]+) kg", text).groups())
+    assert weight > lift, text
+    assert weight - lift == pytest.approx(-net, abs=1.5e-3)  # both rounded to the gram
+    assert weight == pytest.approx(2.3, abs=1e-3)  # the stack's 2.3 kg at g(180 m)
+    # The old per-kg formula claimed more lift than the weight: the contradiction.
+    assert s.components[0].gas_mass_kg * s.components[0].gas.lift_per_kg > weight
 
 
 def test_the_tow_ratio_against_the_balance_balloons_own_mass():
