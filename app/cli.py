@@ -295,6 +295,7 @@ def cmd_inflate(args) -> int:
             f"  {b['name']}: gas {b['gas_mass_kg']:.4f} kg, launch volume {b['launch_volume_m3']:.3f} m3, "
             f"gross lift {b['gross_lift_kg']:.3f} kg, neck lift {b['neck_lift_kg']:.3f} kg, free lift {b['free_lift_kg']:.3f} kg"
         )
+    print(f"  the whole stack: free lift {out['stack_free_lift_kg']:.3f} kg")
     for label, key, scale, unit, digits in (
         ("launch ascent rate", "predicted_ascent_rate_m_s", 1, "m/s", 2),
         ("float altitude", "predicted_float_altitude_m", 1, "m", 1),

@@ -722,14 +722,23 @@ class ScenarioList(Answer):
 
 
 class BalloonFill(Answer):
-    """What to fill one balloon to, and the lift it then has at the launch site."""
+    """What to fill one balloon to, and the lift it then has at the launch site
+    with the load it carries directly (lifts in kg-force: force / g0)."""
 
     name: str = Field(description="The balloon", examples=["balance_balloon"])
     gas_mass_kg: float = Field(description="Lift gas to fill", examples=[0.351])
     launch_volume_m3: float = Field(description="Its volume at the launch site", examples=[2.1])
-    gross_lift_kg: float = Field(description="Gross lift at the launch site", examples=[2.21])
-    neck_lift_kg: float = Field(description="Gross lift less the envelope, what the filler weighs", examples=[1.6])
-    free_lift_kg: float = Field(description="Lift left over the whole stack's mass", examples=[0.062])
+    gross_lift_kg: float = Field(description="Gross lift at the launch site: its buoyancy", examples=[2.21])
+    neck_lift_kg: float = Field(
+        description="Gross lift less the envelope's weight, what the filler weighs", examples=[0.705]
+    )
+    free_lift_kg: float = Field(
+        description=(
+            "Neck lift less the weight of the load this balloon carries directly (down to the next balloon or "
+            "its release unit), not the whole stack's: that is stack_free_lift_kg"
+        ),
+        examples=[0.055],
+    )
 
 
 class BallastFill(Answer):
@@ -742,6 +751,10 @@ class InflationReport(Answer):
     null where a value does not apply), and the filled plan."""
 
     balloons: list[BalloonFill] = Field(description="Each balloon's fill")
+    stack_free_lift_kg: float = Field(
+        description="The whole stack's gross lift less its weight at the launch site, calm air (kg-force)",
+        examples=[2.033],
+    )
     predicted_float_altitude_m: float | None = Field(
         description="Float of the payload's body [m MSL]", examples=[26650.0]
     )

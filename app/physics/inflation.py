@@ -477,6 +477,8 @@ def predict_fills(system: FlightSystem, env: Environment, ground_m: float, warni
             }
             for b in lifts
         ],
+        # Each balloon's free lift is over its direct load only; the crew also wants the whole stack's.
+        "stack_free_lift_kg": eq.stack_lift(stack, env, ground_m).free_lift_kg,
         "predicted_float_altitude_m": float_m,
         "predicted_burst_altitude_m": burst_m,
         "predicted_ascent_rate_m_s": rate,

@@ -163,12 +163,17 @@ class InflationBalloon(BaseModel):
     name: str = Field(description="Balloon name in the plan", examples=["balance_balloon"])
     gas_mass_kg: float = Field(description="Lift gas [kg]", examples=[0.3547])
     launch_volume_m3: float = Field(description="Gas volume at launch [m3]", examples=[2.149])
-    gross_lift_kg: float = Field(description="Buoyancy / g0 [kg]", examples=[2.212])
+    gross_lift_kg: float = Field(description="Buoyancy / g0 [kg-force]", examples=[2.212])
     neck_lift_kg: float = Field(
-        description="Gross lift minus the envelope [kg]: what the filler weighs at the neck", examples=[0.712]
+        description="Gross lift minus the envelope's weight [kg-force]: what the filler weighs at the neck",
+        examples=[0.712],
     )
     free_lift_kg: float = Field(
-        description="Neck lift minus the load the balloon carries directly [kg]", examples=[0.0616]
+        description=(
+            "Neck lift minus the weight of the load this balloon carries directly, down to the next balloon or "
+            "its release unit [kg-force]; not the whole stack's (stack_free_lift_kg)"
+        ),
+        examples=[0.0616],
     )
 
 
@@ -176,6 +181,10 @@ class InflationReport(BaseModel):
     """The inflation plan: per balloon fills, and what they are predicted to do (null where it does not apply)."""
 
     balloons: list[InflationBalloon] = Field(description="Per balloon, top to bottom")
+    stack_free_lift_kg: float = Field(
+        description="The whole stack's gross lift minus its weight at the launch site, calm air [kg-force]",
+        examples=[2.033],
+    )
     predicted_float_altitude_m: float | None = Field(
         description="Float of the payload's body [m MSL] (zero-pressure balloon, isothermal)", examples=[26700.1]
     )

@@ -431,3 +431,28 @@ def test_a_neck_lift_plan_at_a_high_site_reports_that_neck_lift():
     env = plans.build_environment(plan)
     lift = eq.lift_report(plans.build_system(plan, env).stack, env, 1500.0)[0]
     assert lift.neck_lift_kg == pytest.approx(2.6, abs=1e-9)
+
+
+def test_a_balloons_free_lift_is_over_its_own_load_and_the_stack_has_its_own():
+    # Review finding: the API called a balloon's free lift the "lift left over the whole stack's
+    # mass"; it is over the load that balloon carries directly. exp1: tow 1.977 kg, balance
+    # 0.055 kg, the whole stack 2.033 kg, now its own field, the kernel's net lift of the stack.
+    from app.api.responses import BalloonFill
+    from app.schemas.inflation import InflationBalloon
+
+    plan = _plan("paper-exp1-dual")
+    report = plan_inflation(plan, targets_from(float_altitude_m=26_700.0))
+    tow, balance = report["balloons"]
+    assert tow["free_lift_kg"] == pytest.approx(1.977, abs=1e-3)
+    assert balance["free_lift_kg"] == pytest.approx(0.055, abs=1e-3)
+    filled = plan_with_fills(plan, report)
+    env = plans.build_environment(filled)
+    stack = plans.build_system(filled, env).stack
+    ground = plan.launch_site.elevation_m
+    assert report["stack_free_lift_kg"] == pytest.approx(eq.net_lift_kg(stack, env, ground), abs=1e-9)
+    assert report["stack_free_lift_kg"] == pytest.approx(2.033, abs=1e-3)
+    # The balloons' free lifts add up to the stack's (each weighed a few metres apart: 0.1 g).
+    assert tow["free_lift_kg"] + balance["free_lift_kg"] == pytest.approx(report["stack_free_lift_kg"], abs=5e-4)
+    for model in (BalloonFill, InflationBalloon):
+        said = model.model_fields["free_lift_kg"].description
+        assert "directly" in said and "stack_free_lift_kg" in said, said
