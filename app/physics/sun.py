@@ -24,7 +24,7 @@ SOLAR_CONSTANT = 1361.0
 """Total solar irradiance at 1 AU [W/m2] (Kopp & Lean 2011)."""
 
 
-def solar_elevation(latitude_deg: float, longitude_deg: float, unix_time_s: ArrayLike) -> FloatOrArray:
+def solar_elevation(latitude_deg: ArrayLike, longitude_deg: ArrayLike, unix_time_s: ArrayLike) -> FloatOrArray:
     """True (unrefracted) solar elevation [deg] by NREL SPA (pvlib).
 
     The same numbers as ``pvlib.solarposition.spa_python(times, lat, lon)
@@ -34,20 +34,27 @@ def solar_elevation(latitude_deg: float, longitude_deg: float, unix_time_s: Arra
 
     Parameters
     ----------
-    latitude_deg, longitude_deg : float
-        WGS-84 position [deg].
+    latitude_deg, longitude_deg : float or ndarray
+        WGS-84 position [deg]: one place, or one per time (a track).
     unix_time_s : float or ndarray
         UTC seconds since 1970-01-01.
     """
     t = np.atleast_1d(np.asarray(unix_time_s, dtype=float))
+    track = np.ndim(latitude_deg) > 0 or np.ndim(longitude_deg) > 0
+    lat, lon = np.asarray(latitude_deg, dtype=float), np.asarray(longitude_deg, dtype=float)
+    if track:
+        lat, lon, t = (np.ravel(x) for x in np.broadcast_arrays(lat, lon, t))
     spa = _spa()
-    if spa is None:
-        elevation = _spa_python_elevation(latitude_deg, longitude_deg, t)
+    if spa is not None:  # elementwise in the place as in the time
+        position = spa.solar_position(_as_whole_nanoseconds(t), lat, lon, 0.0, 101325.0 / 100, 12.0, 67.0, 0.5667, 4)
+        elevation = position[3]
+    elif track:  # spa_python takes one place per call
+        elevation = np.array(
+            [_spa_python_elevation(float(lat[i]), float(lon[i]), t[i : i + 1])[0] for i in range(t.size)]
+        )
     else:
-        elevation = spa.solar_position(
-            _as_whole_nanoseconds(t), latitude_deg, longitude_deg, 0.0, 101325.0 / 100, 12.0, 67.0, 0.5667, 4
-        )[3]
-    return float(elevation[0]) if np.ndim(unix_time_s) == 0 else elevation
+        elevation = _spa_python_elevation(float(lat), float(lon), t)
+    return float(elevation[0]) if not track and np.ndim(unix_time_s) == 0 else elevation
 
 
 def _as_whole_nanoseconds(unix_time_s: np.ndarray) -> np.ndarray:

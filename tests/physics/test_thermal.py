@@ -7,7 +7,9 @@ Sources:
   zero (first law; check the balance, not a number), and at night below the air;
 - solar position: Google's balloon-learning-environment solar tests,
   (37.3861 N, 122.0828 W) at unix 1374188880: 49.14 deg; (0, 0) at
-  1357041600: 67.03 deg; within 0.1 deg;
+  1357041600: 67.03 deg; within 0.1 deg; NREL's SPA report (Reda & Andreas
+  2004, NREL/TP-560-34302, Table A5.1): Golden, CO, 2003-10-17 12:30:30 MST,
+  topocentric elevation without refraction e0 = 39.872046 deg;
 - NASA reference balloon (paper sec. 5): float 36.7 +- 0.3 km with the thermal model;
 - sky infrared: Kreith & Kreider 1974 (NCAR TN/STR-65) Fig. 17, the linear fit for
   30-40 deg latitude as Farley 2005 (AIAA 2005-7412) and EarthSHAB fly it:
@@ -30,6 +32,7 @@ from app.physics.system import (
     FlightSystem,
     LatexBalloon,
     LaunchSite,
+    Parachute,
     Payload,
     SimulationOptions,
     Stack,
@@ -54,6 +57,40 @@ NOON_FORT_SUMNER = 1756745400.0  # 2025-09-01 16:50 UTC, near local solar noon a
 )
 def test_solar_elevation_matches_published_values(lat, lon, t, expected):
     assert solar_elevation(lat, lon, float(t)) == pytest.approx(expected, abs=0.1)
+
+
+#: The SPA report's example (module docstring): latitude, longitude, Unix time, e0 [deg].
+SPA_REPORT = (39.742476, -105.1786, 1066419030.0, 39.872046)
+
+
+def test_solar_elevation_along_a_track_is_spa_at_each_point():
+    lat, lon, t, e0 = SPA_REPORT
+    lats, lons = np.array([lat, 37.3861, 0.0]), np.array([lon, -122.0828, 0.0])
+    times = np.array([t, 1374188880.0, 1357041600.0])
+    got = solar_elevation(lats, lons, times)
+    assert got[0] == pytest.approx(e0, abs=1e-5)  # at sea level, not the report's 1830 m: 5e-7 deg of parallax
+    assert list(got) == [
+        solar_elevation(float(a), float(b), float(c)) for a, b, c in zip(lats, lons, times, strict=True)
+    ]
+
+
+def test_the_sun_column_is_spa_where_the_kernel_does_not_track_it():
+    # Review finding: sun_elevation_deg read 0.000 through an isothermal flight and after a
+    # burst, where SPA has the sun at 58.6 deg: the kernel tracks the sun only in the thermal
+    # model and only while a balloon has gas. Those rows take SPA at the row's place and time.
+    lat, lon, t0, e0 = SPA_REPORT
+    stack = Stack((LatexBalloon("b", 0.6, 6.0, 0.5), Parachute("c", 0.1, 1.0), Payload("p", 0.5, rope_above_m=5.0)))
+    system = FlightSystem(stack, LaunchSite(lat, lon, 1830.0), launch_time_unix_s=t0)
+    for thermal in (False, True):
+        r = simulate(system, ENV, SimulationOptions(thermal=thermal))
+        body = r.body("payload")
+        sun = body.balloons[0].sun_elevation_deg
+        spa = solar_elevation(body.latitude_deg, body.longitude_deg, t0 + body.time_s)
+        untracked = ~(body.balloons[0].gas_mass_kg > 0) if thermal else np.ones(len(sun), bool)
+        assert untracked.sum() > 10 and np.all(sun[untracked] == spa[untracked]), thermal
+        # Where the kernel tracks it: its table, within SPA's parallax and the track's spherical placing.
+        np.testing.assert_allclose(sun[~untracked], spa[~untracked], atol=0.1)
+        assert sun[0] == pytest.approx(e0, abs=1e-5 if not thermal else 0.01)
 
 
 def test_radiation_helpers_limits():
