@@ -274,3 +274,20 @@ def test_a_ten_day_float_is_thinned_and_fast():
     assert all(len(line.get_xdata()) <= 3 * P.MAX_DRAWN_POINTS for ax in fig.axes for line in ax.get_lines())
     assert fig.axes[2].get_xlabel() == "time [UTC], 2025-06-01 to 2025-06-11"
     assert elapsed < 2 * 1.5, elapsed  # two plots; CPU time, so a busy machine does not fail it
+
+
+def test_the_landing_label_gives_the_metrics_distance():
+    # Review finding: the label measured on a 6371 km sphere (97.32 km, "97 km") while the metric,
+    # the track's WGS-84 geodesic, is 97.63 km. Both now take the WGS-84 geodesic (pyproj, Karney 2013).
+    from app import library
+
+    p = library.predict("weather-balloon-totex-1200")
+    fig = plot_figure(p.trajectories(), p.event_dicts(), "flight")
+    text = "\n".join(t.get_text() for t in fig.texts)
+    metric_km = p.metrics["payload_landing_distance_m"] / 1000.0
+    assert metric_km == pytest.approx(97.63, abs=0.05)  # the review's figure: it rounds up, the sphere's down
+    assert f" {metric_km:.0f} km at " in text, text
+    site = (p.plan.launch_site.latitude_deg, p.plan.launch_site.longitude_deg)
+    landing = p.result.first_event("landing")
+    dist_km, _ = P._distance_bearing(site, (landing.latitude_deg, landing.longitude_deg))
+    assert dist_km == pytest.approx(metric_km, abs=1e-3)  # the track is placed on that geodesic

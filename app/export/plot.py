@@ -25,7 +25,6 @@ EVENT_LABEL_GID = "event-label"
 MAP_LABEL = "map"
 #: Events of one body closer than this share one label ("burst, parachute").
 MERGE_WITHIN_S = 60.0
-EARTH_RADIUS_KM = 6371.0
 GO_COLOR, NOGO_COLOR = "#1a7f37", "#b42318"
 EVENT_NAMES = {"parachute_open": "parachute", "float_apex": "float apex"}
 # Map markers per event kind (parachute_open coincides with burst: not drawn).
@@ -592,13 +591,12 @@ def _latlon(lat: float, lon: float) -> str:
 
 
 def _distance_bearing(a, b) -> tuple[float, float]:
-    """Great-circle distance [km] and initial bearing [deg from north] from a to b (a sphere is plenty)."""
-    lat1, lon1, lat2, lon2 = map(math.radians, (a[0], a[1], b[0], b[1]))
-    h = math.sin((lat2 - lat1) / 2) ** 2 + math.cos(lat1) * math.cos(lat2) * math.sin((lon2 - lon1) / 2) ** 2
-    dist = 2 * EARTH_RADIUS_KM * math.asin(math.sqrt(min(max(h, 0.0), 1.0)))
-    y = math.sin(lon2 - lon1) * math.cos(lat2)
-    x = math.cos(lat1) * math.sin(lat2) - math.sin(lat1) * math.cos(lat2) * math.cos(lon2 - lon1)
-    return dist, math.degrees(math.atan2(y, x)) % 360.0
+    """Distance [km] and initial bearing [deg from north] from a to b on the WGS-84 geodesic the
+    metrics measure with (a 6371 km sphere put the Totex landing 97 km out, its metric 98 km)."""
+    from app.physics.geodesy import distance_bearing
+
+    dist_m, bearing = distance_bearing(a[0], a[1], b[0], b[1])
+    return dist_m / 1000.0, bearing
 
 
 # -- helpers -------------------------------------------------------------------------------------------------

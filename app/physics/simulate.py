@@ -13,7 +13,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from pyproj import Geod
 
 from app.errors import SimulationError
 
@@ -21,6 +20,7 @@ from . import kernel as K
 from . import packing as L
 from .atmosphere import Environment
 from .constants import STANDARD_GRAVITY
+from .geodesy import WGS84
 from .packing import absolute_tolerances, initial_state, pack_options, pack_stack
 from .results import BalloonSeries, BodyTrajectory, FlightEvent, SimulationResult
 from .sun import SunTable, solar_elevation
@@ -34,8 +34,6 @@ from .system import (
     ZeroPressureBalloon,
 )
 from .vectorize import FloatArray, IntArray
-
-_GEOD = Geod(ellps="WGS84")
 
 _EVENT_NAMES = {
     L.EV_RELEASE: "release",
@@ -502,7 +500,7 @@ def _to_geographic(site: LaunchSite, east: np.ndarray, north: np.ndarray) -> tup
     az = np.degrees(np.arctan2(east, north))
     lon0 = np.full_like(dist, site.longitude_deg)
     lat0 = np.full_like(dist, site.latitude_deg)
-    lon, lat, _ = _GEOD.fwd(lon0, lat0, az, dist)
+    lon, lat, _ = WGS84.fwd(lon0, lat0, az, dist)
     return np.asarray(lat), np.asarray(lon)
 
 
