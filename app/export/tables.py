@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from app.physics.results import BalloonSeries, SimulationResult
+from app.physics.sun import solar_elevation
 
 BASE_COLUMNS = (
     "time_s",
@@ -40,9 +41,21 @@ def trajectory_tables(result: SimulationResult) -> dict[str, dict[str, np.ndarra
     for body in result.bodies:
         cols = {c: getattr(body, c) for c in BASE_COLUMNS}
         cols = {"time_s": cols["time_s"], "time_unix_s": result.launch_time_unix_s + cols["time_s"], **cols}
+        sun: np.ndarray | None = None
         for k, b in enumerate(body.balloons):
             for c in BalloonSeries.COLUMNS:
                 cols[c if k == 0 else f"{b.name}.{c}"] = getattr(b, c)
+            untracked = ~np.isfinite(b.sun_elevation_deg)
+            if np.any(untracked):
+                # The kernel tracks the sun only in the thermal model while the balloon has gas: the
+                # other rows take NREL SPA at the body's place and time (a few ms, once per body).
+                if sun is None:
+                    sun = np.asarray(
+                        solar_elevation(body.latitude_deg, body.longitude_deg, cols["time_unix_s"]), dtype=float
+                    )
+                cols["sun_elevation_deg" if k == 0 else f"{b.name}.sun_elevation_deg"] = np.where(
+                    untracked, sun, b.sun_elevation_deg
+                )
         if not body.balloons:
             for c in BalloonSeries.COLUMNS:
                 cols[c] = np.full(len(body.time_s), np.nan)

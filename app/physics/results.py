@@ -27,8 +27,9 @@ class BalloonSeries:
         The film's heat terms, each INTO the film except ``q_ir_emitted_W``
         (emitted, > 0) and ``q_gas_W`` (into the gas); zero in the isothermal mode.
     sun_elevation_deg : ndarray
-        Sun elevation at the body's position [deg]: the thermal model's while
-        it tracks the sun, NREL SPA's elsewhere (isothermal; after a burst).
+        Sun elevation at the balloon [deg]: the thermal model's while it
+        tracks the sun; NaN elsewhere (isothermal; after a burst), where
+        :func:`app.export.tables.trajectory_tables` puts NREL SPA's.
     """
 
     name: str

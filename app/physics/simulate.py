@@ -23,7 +23,7 @@ from .constants import STANDARD_GRAVITY
 from .geodesy import WGS84
 from .packing import absolute_tolerances, initial_state, pack_options, pack_stack
 from .results import BalloonSeries, BodyTrajectory, FlightEvent, SimulationResult
-from .sun import SunTable, solar_elevation
+from .sun import SunTable
 from .system import (
     Ballast,
     Component,
@@ -455,7 +455,6 @@ def _assemble(
         out[:, between] = a + w[between] * (cols[:, kept[i[between] + 1]] - a)
     east, north = out[0], out[1]
     lat, lon = _to_geographic(system.site, east, north)
-    sun_at_rows: np.ndarray | None = None
     series = []
     for j, gi in enumerate(balloon_ids):
         block = out[6 + j * len(names) : 6 + (j + 1) * len(names)]
@@ -465,13 +464,11 @@ def _assemble(
             arrays[c][empty] = np.nan
         arrays["superheat_K"] = arrays["gas_temperature_K"] - arrays["air_temperature_K"]
         arrays["sun_elevation_deg"] = np.degrees(arrays["sun_elevation_deg"])
-        # The kernel tracks the sun only for the thermal model and only while the balloon has gas
-        # (it writes 0 elsewhere): those rows take SPA at the body's place and time instead.
-        untracked = np.isfinite(arrays["gas_mass_kg"]) & (empty if options.thermal else True)
-        if np.any(untracked):
-            if sun_at_rows is None:
-                sun_at_rows = np.asarray(solar_elevation(lat, lon, system.launch_time_unix_s + ts))
-            arrays["sun_elevation_deg"][untracked] = sun_at_rows[untracked]
+        # The kernel tracks the sun only for the thermal model and only while the balloon has gas,
+        # and writes 0 elsewhere: a wrong number, so those rows are NaN (the trajectory tables fill
+        # them from SPA; a flight's metrics do not need them, and an ensemble member should not pay).
+        untracked = empty if options.thermal else np.ones(len(ts), dtype=bool)
+        arrays["sun_elevation_deg"][untracked] = np.nan
         kind = "zero_pressure" if isinstance(comps[gi], ZeroPressureBalloon) else "latex"
         series.append(BalloonSeries(comps[gi].name, kind, **arrays))
     return BodyTrajectory(

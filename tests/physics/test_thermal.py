@@ -77,16 +77,22 @@ def test_solar_elevation_along_a_track_is_spa_at_each_point():
 def test_the_sun_column_is_spa_where_the_kernel_does_not_track_it():
     # Review finding: sun_elevation_deg read 0.000 through an isothermal flight and after a
     # burst, where SPA has the sun at 58.6 deg: the kernel tracks the sun only in the thermal
-    # model and only while a balloon has gas. Those rows take SPA at the row's place and time.
+    # model and only while a balloon has gas. The result leaves those rows NaN (a flight's
+    # metrics do not read them, and an ensemble member should not pay for SPA); the
+    # trajectory tables (CSV, JSON, storage) give them SPA at the row's place and time.
+    from app.export.tables import trajectory_tables
+
     lat, lon, t0, e0 = SPA_REPORT
     stack = Stack((LatexBalloon("b", 0.6, 6.0, 0.5), Parachute("c", 0.1, 1.0), Payload("p", 0.5, rope_above_m=5.0)))
     system = FlightSystem(stack, LaunchSite(lat, lon, 1830.0), launch_time_unix_s=t0)
     for thermal in (False, True):
         r = simulate(system, ENV, SimulationOptions(thermal=thermal))
         body = r.body("payload")
-        sun = body.balloons[0].sun_elevation_deg
+        raw = body.balloons[0].sun_elevation_deg
+        sun = trajectory_tables(r)["payload"]["sun_elevation_deg"]
         spa = solar_elevation(body.latitude_deg, body.longitude_deg, t0 + body.time_s)
         untracked = ~(body.balloons[0].gas_mass_kg > 0) if thermal else np.ones(len(sun), bool)
+        assert np.all(np.isnan(raw[untracked])) and not np.any(raw[untracked] == 0.0)
         assert untracked.sum() > 10 and np.all(sun[untracked] == spa[untracked]), thermal
         # Where the kernel tracks it: its table, within SPA's parallax and the track's spherical placing.
         np.testing.assert_allclose(sun[~untracked], spa[~untracked], atol=0.1)
