@@ -268,10 +268,9 @@ class _Stub(BaseHTTPRequestHandler):
         pass
 
 
-@pytest.fixture()
-def stub():
-    _Stub.script, _Stub.seen = [], []
-    server = ThreadingHTTPServer(("127.0.0.1", 0), _Stub)
+def _serve(handler):
+    """A local HTTP server with ``handler``: its URL, then shut down."""
+    server = ThreadingHTTPServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True)
     thread.start()
     try:
@@ -279,6 +278,12 @@ def stub():
     finally:
         server.shutdown()
         server.server_close()
+
+
+@pytest.fixture()
+def stub():
+    _Stub.script, _Stub.seen = [], []
+    yield from _serve(_Stub)
 
 
 def test_retries_keep_the_idempotency_key_and_honour_retry_after(stub):
@@ -353,14 +358,7 @@ class _RawStub(BaseHTTPRequestHandler):
 
 @pytest.fixture()
 def raw_stub():
-    server = ThreadingHTTPServer(("127.0.0.1", 0), _RawStub)
-    thread = threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True)
-    thread.start()
-    try:
-        yield f"http://127.0.0.1:{server.server_address[1]}"
-    finally:
-        server.shutdown()
-        server.server_close()
+    yield from _serve(_RawStub)
 
 
 @pytest.mark.parametrize(

@@ -529,17 +529,21 @@ def _lands_on_land(result) -> dict:
         ),
     }
     if unknown:
-        row.update(
-            value=("" if worst is None else value + "; ")
-            + ", ".join(name for name, _ in unknown)
-            + ": landing not predicted",
-            margin=None,
-            ok=False,
-            detail="the simulation stopped before it landed ("
-            + "; ".join(f"{name}: {why}" for name, why in unknown)
-            + "), so it may come down at sea",
-        )
+        _landing_not_predicted(row, unknown, "" if worst is None else value + "; ", "come down at sea")
     return row
+
+
+def _landing_not_predicted(row: dict, unknown: list[tuple[str, str]], before: str, where: str) -> None:
+    """Fail ``row``: the bodies in ``unknown`` (name, why) were still in the air
+    when the simulation stopped, so they may land anywhere (``where``)."""
+    row.update(
+        value=before + ", ".join(name for name, _ in unknown) + ": landing not predicted",
+        margin=None,
+        ok=False,
+        detail="the simulation stopped before it landed ("
+        + "; ".join(f"{name}: {why}" for name, why in unknown)
+        + f"), so it may {where}",
+    )
 
 
 def _keep_out(result, zone) -> dict:
@@ -579,12 +583,5 @@ def _keep_out(result, zone) -> dict:
             "options.float_hold_s ends lands where and when the flight is ended",
         )
     if unknown:
-        row.update(
-            value=", ".join(name for name, _ in unknown) + ": landing not predicted",
-            margin=None,
-            ok=False,
-            detail="the simulation stopped before it landed ("
-            + "; ".join(f"{name}: {why}" for name, why in unknown)
-            + "), so it may land inside the zone",
-        )
+        _landing_not_predicted(row, unknown, "", "land inside the zone")
     return row
