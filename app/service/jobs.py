@@ -182,6 +182,7 @@ def run_chunk(session: Session, job: SimulationRow, progress=None) -> ResultRow:
     env, _warnings = svc.job_environment(session, job, plan)
     start, stop = _spec(job)["start"], _spec(job)["stop"]
     parent_spec = _spec(parent)
+    session.commit()  # end the read transaction before the members fly (as svc.run does)
     if parent.kind == "ensemble":
         ensemble = EnsembleSpec.model_validate(parent_spec["ensemble"])
         members = E.context(plan, ensemble, env, job.thermal)

@@ -639,6 +639,9 @@ def run(session: Session, job: SimulationRow) -> ResultRow:
     """Run a claimed job's prediction and build its result row (not stored)."""
     plan = LaunchPlan.model_validate(job.plan)
     env, warnings = job_environment(session, job, plan)
+    # End the read transaction before the flight: a session idle in a transaction for the
+    # whole flight holds its snapshot (and, on PostgreSQL, trips idle-session timeouts).
+    session.commit()
     pred = P.run_plan(plan, thermal=job.thermal, environment=env, warnings=tuple(warnings))
     return ResultRow(
         simulation_id=job.id,

@@ -306,3 +306,31 @@ def test_a_connection_lost_marking_the_batch_running_still_hands_the_chunk_over(
         assert s.get(SimulationRow, parent, populate_existing=True).status == "queued"
         assert queue.claim(s, "w1", 60).parent_id == parent  # the next claim marks the batch
         assert s.get(SimulationRow, parent, populate_existing=True).status == "running"
+
+
+def test_no_job_flies_inside_a_database_transaction(factory, monkeypatch):
+    # The claimed job's session once stayed in its read transaction for the
+    # whole flight: on PostgreSQL "idle in transaction" for minutes, holding a
+    # snapshot and tripping idle_in_transaction_session_timeout.
+    from app.service import ensemble as E
+    from app.service import plans as P
+
+    seen = []
+
+    def watch(real):
+        def flying(*args, **kwargs):
+            seen.append(session.in_transaction())
+            return real(*args, **kwargs)
+
+        return flying
+
+    monkeypatch.setattr(P, "run_plan", watch(P.run_plan))
+    monkeypatch.setattr(jobs.E, "run_members", watch(E.run_members))
+    (job_id,) = _submit(factory)
+    _ensemble(factory, members=4)
+    with factory() as session:
+        for _ in range(2):
+            job = queue.claim(session, "w1", 60)
+            result = jobs.run_chunk(session, job) if job.kind == "chunk" else svc.run(session, job)
+            assert queue.complete(session, job.id, "w1", result)
+    assert seen == [False, False]
