@@ -11,6 +11,13 @@ def run(capsys, *argv):
     return code, out, err
 
 
+def study_of_payload_mass(capsys, second_param: str, metric: str):
+    """``study TOTEX --param stack.payload.mass_kg=1 --param SECOND --metric METRIC``."""
+    return run(
+        capsys, "study", TOTEX, "--param", "stack.payload.mass_kg=1", "--param", second_param, "--metric", metric
+    )
+
+
 def test_study_preset_json_has_parameters_and_points(capsys, tmp_path):
     code, out, _ = run(
         capsys,
@@ -90,17 +97,7 @@ def test_ensemble_errors_name_the_flag(capsys):
     assert code == 2 and err.startswith("error: --spread gas_mass_sigma_fraction: ")
     code, _, err = run(capsys, "study", TOTEX, "--param", "stack.payload.mass_kg=1", "--metric", "nope")
     assert code == 2 and err.startswith("error: --metric: unknown flight metric 'nope'")
-    code, _, err = run(
-        capsys,
-        "study",
-        TOTEX,
-        "--param",
-        "stack.payload.mass_kg=1",
-        "--param",
-        "stack.payload.mass_kg=2",
-        "--metric",
-        "burst_altitude_m",
-    )
+    code, _, err = study_of_payload_mass(capsys, "stack.payload.mass_kg=2", "burst_altitude_m")
     assert code == 2 and err.startswith("error: --param #2: "), err  # was --metric
     code, _, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--ensemble", "3", "--spread", "wobble=2")
     assert code == 2 and "--spread" in err and "wind_speed_sigma_fraction" in err
@@ -154,15 +151,5 @@ def test_a_point_that_cannot_be_built_says_why_in_one_line(capsys, tmp_path):
 
 
 def test_a_study_path_the_plan_lacks_is_named_by_its_param(capsys):
-    code, _, err = run(
-        capsys,
-        "study",
-        TOTEX,
-        "--param",
-        "stack.payload.mass_kg=1",
-        "--param",
-        "stack.payload.nofield=1",
-        "--metric",
-        "lifts_off",
-    )
+    code, _, err = study_of_payload_mass(capsys, "stack.payload.nofield=1", "lifts_off")
     assert code == 2 and err.startswith("error: --param #2: 'stack.payload.nofield': the plan has no field"), err
