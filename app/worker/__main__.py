@@ -38,6 +38,8 @@ log = get_logger("worker")
 
 # Pause after a database error (jittered down to half), doubled on each one in a row up to the cap [s].
 _RETRY_S, _RETRY_MAX_S = 1.0, 30.0
+# How long a starting worker keeps trying to reach its database before it gives up [s].
+_START_WAIT_S = 60.0
 # How often a worker prunes under STRATOPLAN_RETENTION_DAYS [s]; jittered so workers spread out.
 _PRUNE_EVERY_S = 3600.0
 # How often an idle worker writes its "seen" row for /health (which counts a
@@ -60,14 +62,30 @@ def main(argv=None) -> int:
     if settings is None:
         return 2
     engine = make_engine(settings.database_url, settings.sqlite_busy_timeout_s)
-    try:
-        require_current(engine)
-    except NotMigrated as exc:
-        log.error("%s", exc)
-        return 2
-    except DBAPIError:
-        log.exception("cannot reach the database at %s", mask_url(settings.database_url))
-        return 1
+    started, pause = time.monotonic(), _RETRY_S
+    while True:
+        try:
+            require_current(engine)
+            break
+        except NotMigrated as exc:
+            log.error("%s", exc)
+            return 2
+        except DBAPIError:
+            # A restart or failover of the database (a connection cut mid-check) passes: try
+            # again for a while, as the job loop does; a database that stays away ends the
+            # worker, for its supervisor to start again.
+            if time.monotonic() - started > _START_WAIT_S:
+                log.exception("cannot reach the database at %s", mask_url(settings.database_url))
+                return 1
+            wait = pause * random.uniform(0.5, 1.0)
+            log.warning(
+                "cannot reach the database at %s; trying again in %.1f s",
+                mask_url(settings.database_url),
+                wait,
+                exc_info=True,
+            )
+            time.sleep(wait)
+            pause = min(2 * pause, _RETRY_MAX_S)
     factory = make_sessionmaker(engine)
     worker_id = f"{socket.gethostname()}:{os.getpid()}"
     stopping = {"now": False, "signal": None}

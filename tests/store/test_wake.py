@@ -216,3 +216,36 @@ def test_a_once_worker_opens_no_waker(tmp_path, monkeypatch):
     # Called in-process, the worker gives its stop handlers back: left behind, they are inherited by
     # every process forked later (an ensemble's pool), which SIGTERM then no longer stops.
     assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before
+
+
+def test_a_starting_worker_waits_out_a_database_that_drops_it(tmp_path, monkeypatch):
+    # A connection cut during the start-up revision check (a PostgreSQL restart,
+    # pg_terminate_backend) ended the worker with exit 1; now it tries again for a
+    # while, and gives up (exit 1) only on a database that stays away.
+    from sqlalchemy.exc import OperationalError
+
+    from app.store.migrate import require_current, upgrade
+    from app.worker import __main__ as worker
+
+    url = f"sqlite:///{tmp_path / 'queue.db'}"
+    upgrade(url)
+    monkeypatch.setenv("STRATOPLAN_DATABASE_URL", url)
+    monkeypatch.setattr(worker.time, "sleep", lambda s: None)
+    cuts = []
+
+    def flaky(engine):
+        if len(cuts) < 3:
+            cuts.append(1)
+            raise OperationalError("SELECT", {}, Exception("terminating connection due to administrator command"))
+        require_current(engine)
+
+    monkeypatch.setattr(worker, "require_current", flaky)
+    assert worker.main(["--once"]) == 0 and len(cuts) == 3
+
+    def away(engine):
+        raise OperationalError("connect", {}, Exception("connection refused"))
+
+    clock = iter(range(0, 10_000, 20))  # 20 s a try: past the minute after four
+    monkeypatch.setattr(worker, "require_current", away)
+    monkeypatch.setattr(worker.time, "monotonic", lambda: float(next(clock)))
+    assert worker.main(["--once"]) == 1
