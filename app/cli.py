@@ -189,6 +189,8 @@ def _refuse_unused(args) -> None:
 
 def cmd_simulate(args) -> int:
     _refuse_unused(args)
+    if args.ensemble is None and args.progress is not None:
+        raise PlanError("--progress", "draws an ensemble's progress: give --ensemble N too")
     check_targets({"--csv": args.csv})
     if args.ensemble is None and getattr(args, "whole_process", False):
         # A process that flies once: the kernel compiled ahead of time, if installed, spares it numba's
@@ -716,6 +718,8 @@ def _job_outcome(client, job: dict, as_json: bool) -> int:
 def cmd_submit(args) -> int:
     client = _service_client(args, args.timeout_s if args.timeout_s is not None else (600.0 if args.wait else 60.0))
     _refuse_unused(args)
+    if args.progress is not None and not args.wait:
+        raise PlanError("--progress", "draws the progress while waiting: give --wait too")
     body = _submit_body(args)
     sounding_id = _sounding_id(args, client, body)
     if sounding_id is not None:

@@ -297,6 +297,8 @@ def test_a_no_go_says_why_under_the_verdict(capsys, tmp_path):
         (("simulate", "weather-balloon-totex-1200", "--site", ""), "--site"),
         (("simulate", "weather-balloon-totex-1200", "--launch-time", ""), "--launch-time"),
         (("simulate", "weather-balloon-totex-1200", "--sounding", ""), "--sounding"),
+        (("simulate", "weather-balloon-totex-1200", "--progress"), "--progress"),
+        (("submit", "weather-balloon-totex-1200", "--no-progress"), "--progress"),
         (("submit", "weather-balloon-totex-1200", "--spread", "wind_direction_sigma_deg=5"), "--spread"),
         (("submit", "weather-balloon-totex-1200", "--site", ""), "--site"),
         (("sounding", "any.txt", "--levels"), "--levels"),
