@@ -645,7 +645,11 @@ def _sounding_id(args, client, body: dict) -> int | None:
         raise SoundingError(0, f"larger than {MAX_BYTES} bytes: too large for a sounding", args.sounding)
     fmt = sounding_format(data, args.sounding_format, args.sounding)
     when = _launch_time_of(body, client) if fmt == "igra2" else None
-    read_sounding(data, fmt, args.sounding, when)
+    sounding = read_sounding(data, fmt, args.sounding, when)
+    try:  # one the service would store, and every job through it then fail
+        sounding.to_environment()
+    except SoundingError as exc:
+        raise SoundingError(0, exc.reason, args.sounding) from None
     if fmt == "igra2":
         data = igra2_excerpt(data, args.sounding, when).encode("utf-8")
     stored = client.upload_sounding(data, args.sounding_format)

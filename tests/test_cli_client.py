@@ -171,6 +171,15 @@ def test_submit_uploads_a_sounding_then_reuses_its_id(capsys, service):
     assert code == 4 and "sounding_age" in sim["verdict"]["failed"]
 
 
+def test_submit_refuses_a_sounding_no_flight_can_use_before_uploading(capsys, tmp_path):
+    one = tmp_path / "one.csv"
+    one.write_text("height_m,pressure_hPa,temperature_C\n100,1000,15\n")
+    # The service is never reached: nothing is stored, no job is queued.
+    code, out, err = run(capsys, "submit", SCENARIO, "--url", "http://127.0.0.1:9", "--sounding", one)
+    assert code == 2 and out == "", (code, out)
+    assert err == f"error: {one}: fewer than 2 levels with height, pressure and temperature\n", err
+
+
 def test_submit_without_wait_prints_the_id_and_location(capsys, service):
     code, out, _ = run(capsys, "submit", SCENARIO, "--url", service, "--no-thermal", "--ensemble", 4, "--seed", 2)
     assert code == 0
