@@ -214,14 +214,6 @@ def run_member(ctx: EnsembleContext, spec: EnsembleSpec, index: int) -> dict:
         ]
     landings = {e.body: [e.longitude_deg, e.latitude_deg] for e in result.events if e.kind == "landing"}
     failed = list(verdict["failed"])
-    if (
-        verdict["verdict"] != "GO"  # the cause of a failure; a GO member has none
-        and not metrics.get("holds_float")  # a member that floats has not failed by it, whatever the order
-        and system.stack.release_index is not None
-        and metrics["burst_time_s"] is not None
-        and (metrics["release_time_s"] is None or metrics["burst_time_s"] < metrics["release_time_s"])
-    ):
-        failed.append("tow_burst_before_release")  # the cause behind the float criteria it fails
     return {
         "member": index,
         "metrics": metrics,
@@ -319,7 +311,7 @@ def ellipse_features(
 
 #: What a failing criterion means to a crew, and what to change; {share} is the share of members.
 FAILURE_EXPLANATIONS = {
-    "tow_burst_before_release": "the tow balloon burst below the release altitude in {share} of members "
+    "releases_before_burst": "the tow balloon burst before the release fired in {share} of members "
     "(burst diameter and gas spread): fill the tow for a slower climb, e.g. `stratoplan inflate PLAN "
     "--tow-ascent-rate-m-s RATE` with a lower rate, or release lower",
     "holds_float": "the balance balloon did not hold float in {share} of members",

@@ -86,6 +86,8 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
                 + " (too little free lift for its load?); a floater flown on purpose sets criteria.require_burst false"
             )
         rows.append(row)
+    if plan.release is not None and lifted_off:
+        rows.append(_release_row(metrics))
     if c.require_float and floats:
         # A zero-pressure system that never reached float (a tow balloon that
         # burst before release, a stack that came down) fails this too.
@@ -234,6 +236,46 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
         rows.extend(_sounding_fit(metrics, plan, result, environment))
     verdict = "GO" if all(r["ok"] for r in rows) else "NO-GO"
     return {"verdict": verdict, "criteria": rows, "failed": [r["name"] for r in rows if not r["ok"]]}
+
+
+def _release_row(metrics: dict) -> dict:
+    """The release must cut the tow balloon loose before it bursts: a tow that
+    bursts first leaves its shreds, parachute and line hanging over the
+    balance balloon until the release fires, if it ever does. The margin is
+    the time from the release to the burst [s]."""
+    burst, release = metrics.get("burst_time_s"), metrics.get("release_time_s")
+    at = f" at {metrics['release_altitude_m']:.0f} m" if release is not None else ""
+    if release is None:
+        ok, detail = (
+            False,
+            "the release never fired"
+            + (
+                f"; the tow balloon burst at {metrics['burst_altitude_m']:.0f} m, {burst:.0f} s after launch"
+                if burst is not None
+                else ""
+            ),
+        )
+    elif burst is not None and burst < release:
+        ok = False
+        detail = (
+            f"the tow balloon burst at {metrics['burst_altitude_m']:.0f} m, {burst:.0f} s after launch, "
+            f"{release - burst:.0f} s before the release fired{at}: its remains hung over the balance balloon "
+            "until then; fill the tow for a slower climb, or release lower"
+        )
+    else:
+        ok = True
+        detail = f"the release fired{at}, {release:.0f} s after launch, " + (
+            "before the tow balloon burst" if burst is not None else "and the tow balloon had not burst by the end"
+        )
+    return {
+        "name": "releases_before_burst",
+        "value": ok,
+        "threshold": True,
+        "margin": None if release is None or burst is None else burst - release,
+        "unit": "s",
+        "ok": ok,
+        "detail": detail,
+    }
 
 
 def _row(name: str, value: float | None, threshold: float, unit: str, detail: str) -> dict:

@@ -265,10 +265,10 @@ def test_the_ensemble_pool_runs_that_initializer(tmp_path, monkeypatch):
     assert mark.read_text() == "yes"
 
 
-def test_a_member_that_floats_is_not_counted_as_a_tow_burst_failure():
+def test_a_tow_that_bursts_before_the_release_fails_the_member_even_if_it_floats():
     # paper-exp1-dual filled for 5 m/s: its tow bursts 0.7 s before the release
-    # fires, and the balance balloon still floats. The member is a GO, so no
-    # failure mode may claim it (it did, as tow_burst_before_release).
+    # fires, and the balance balloon still floats. The sequence failed: the member
+    # is a NO-GO on releases_before_burst, and on nothing else.
     data = scenarios.load_plan("paper-exp1-dual").model_dump(mode="json")
     tow = next(c for c in data["stack"] if c["name"] == "tow_balloon")
     tow["ascent_rate_m_s"] = 5.0
@@ -277,13 +277,13 @@ def test_a_member_that_floats_is_not_counted_as_a_tow_burst_failure():
     still = {k: 0.0 for k in EnsembleSpec.model_fields if k.endswith(("_fraction", "_cv", "_deg", "_s"))}
     spec = EnsembleSpec(members=1, **still)
     m = E.run_member(E.context(plan, spec), spec, 0)
-    assert m["metrics"]["burst_time_s"] < m["metrics"]["release_time_s"]
+    assert m["metrics"]["burst_time_s"] < m["metrics"]["release_time_s"] and m["metrics"]["holds_float"]
+    assert m["verdict"] == "NO-GO" and m["failed"] == ["releases_before_burst"]
+    # Filled for a slower climb the release fires first: a GO.
+    tow["ascent_rate_m_s"] = 4.0
+    m = E.run_member(E.context(type(TOTEX).model_validate(data), spec), spec, 0)
+    assert m["metrics"]["release_time_s"] < m["metrics"]["burst_time_s"]
     assert m["verdict"] == "GO" and m["failed"] == []
-    # Nor when another criterion fails it: the float still held.
-    data["criteria"]["ground_station"] = {"latitude_deg": 27.5, "longitude_deg": 110.0, "max_range_m": 1000.0}
-    near = type(TOTEX).model_validate(data)
-    m = E.run_member(E.context(near, spec), spec, 0)
-    assert m["failed"] == ["ground_station_range_m"]
 
 
 def test_holds_float_and_failure_shares_agree_with_the_members():
@@ -296,12 +296,13 @@ def test_holds_float_and_failure_shares_agree_with_the_members():
     failed = e.criteria_failure_share.get("holds_float", 0.0)
     assert e.metrics["holds_float"]["count"] == 40
     assert e.metrics["holds_float"]["share_true"] == pytest.approx(1.0 - failed)
-    # Without the float criteria every member is a GO, and no failure is counted for any
-    # (tow_burst_before_release was, for 20 %).
+    # Without the float criteria the members that fail are those whose tow burst
+    # before the release fired, and only on that.
     e = library.ensemble(
         "paper-exp1-dual", members=40, seed=1, thermal=False, processes=1, criteria__require_float=False
     )
-    assert e.p_go == 1.0 and e.criteria_failure_share == {} and e.failure_modes == []
+    assert set(e.criteria_failure_share) == {"releases_before_burst"}
+    assert e.p_go == pytest.approx(1.0 - e.criteria_failure_share["releases_before_burst"])
 
 
 def test_each_member_s_sounding_age_is_judged_at_its_own_launch(tmp_path):

@@ -141,11 +141,11 @@ def test_an_ensemble_verdict_follows_p_go():
 
 
 def test_failure_modes_explain_in_a_crew_s_terms():
-    members = [{"failed": ["holds_float", "tow_burst_before_release"]}] * 26 + [{"failed": []}] * 74
+    members = [{"failed": ["holds_float", "releases_before_burst"]}] * 26 + [{"failed": []}] * 74
     modes = E.failure_modes(members)
-    tow = next(m for m in modes if m["criterion"] == "tow_burst_before_release")
+    tow = next(m for m in modes if m["criterion"] == "releases_before_burst")
     assert tow["share"] == pytest.approx(0.26)
-    assert "burst below the release altitude in 26% of members" in tow["explanation"]
+    assert "burst before the release fired in 26% of members" in tow["explanation"]
     assert "stratoplan inflate" in tow["explanation"]
 
 

@@ -403,3 +403,32 @@ def test_landings_in_the_antarctic_are_not_judged_on_the_map():
     v, _ = _verdict(plan)
     row = {r["name"]: r for r in v["criteria"]}["lands_on_land"]
     assert row["ok"] and "south of 60 S: not judged" in row["value"] and "ice shelves" in row["detail"]
+
+
+def test_a_tow_balloon_that_bursts_before_the_release_is_no_go_with_that_reason():
+    # paper-exp1-dual released at 29 km, above where its tow bursts (27.6 km), with
+    # a balance balloon big enough to climb on with the burst tow: the release fires
+    # 1.8 h later at 29 km and the stack floats (thermal model). It was a GO, the tow's remains
+    # hanging over the balance balloon all that time.
+    d = json.loads(scenarios.load_plan("paper-exp1-dual").model_dump_json())
+    d["release"]["altitude_m"] = 29_000.0
+    d["options"]["float_hold_s"] = 7200.0
+    next(c for c in d["stack"] if c["name"] == "balance_balloon")["max_volume_m3"] = 200.0
+    pred = plans.run_plan(parse_plan(json.dumps(d)))  # thermal: isothermal, it vents and does not float
+    v = pred.verdict
+    m = pred.metrics
+    assert m["holds_float"] and m["burst_time_s"] < m["release_time_s"]
+    row = {r["name"]: r for r in v["criteria"]}["releases_before_burst"]
+    assert v["failed"] == ["releases_before_burst"]
+    assert row["margin"] == pytest.approx(m["burst_time_s"] - m["release_time_s"]) and row["margin"] < -3600
+    assert f"{m['release_time_s'] - m['burst_time_s']:.0f} s before the release fired at 29000 m" in row["detail"]
+    # Released above anything the tow reaches, the release never fires.
+    d["release"]["altitude_m"] = 40_000.0
+    pred = plans.run_plan(parse_plan(json.dumps(d)))  # thermal: isothermal, it vents and does not float
+    v = pred.verdict
+    row = {r["name"]: r for r in v["criteria"]}["releases_before_burst"]
+    assert not row["ok"] and row["detail"].startswith("the release never fired; the tow balloon burst at ")
+    # The bundled plan releases first.
+    v = plans.run_plan(scenarios.load_plan("paper-exp1-dual")).verdict
+    row = {r["name"]: r for r in v["criteria"]}["releases_before_burst"]
+    assert row["ok"] and row["margin"] > 0 and "before the tow balloon burst" in row["detail"]
