@@ -12,7 +12,7 @@ import numpy as np
 from pyproj import Geod
 
 from app.physics.atmosphere import Environment
-from app.physics.metrics import NIGHT_LOSS_WARN_M
+from app.physics.metrics import FLOAT_DRIFT_LIMIT_M_S, FLOAT_WINDOW_S, NIGHT_LOSS_WARN_M
 
 _GEOD = Geod(ellps="WGS84")
 R_E = 6_371_000.0
@@ -111,7 +111,8 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
             body, top = result.body("payload"), metrics.get("float_altitude_m")
             drop = None if body is None or top is None else top - float(body.altitude_m[-1])
             ended = body is not None and body.end_reason in ("end", "time_limit")
-            if ended and drop is not None and drop > NIGHT_LOSS_WARN_M:
+            sink = _final_sink_rate(result) if ended and drop is not None and drop > 0.0 else None
+            if ended and drop is not None and (drop > NIGHT_LOSS_WARN_M or sink is not None):
                 why = (
                     "with no night in the run: it is coming down (a leak?)"
                     if metrics.get("sunset_time_s") is None
@@ -124,7 +125,10 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
                     if body.end_reason == "end"
                     else "the time limit (options.max_duration_s) stops the simulation"
                 )
-                lost = f"the float is {drop:.0f} m below its float altitude ({top:.0f} m) when {stop}, {why}"
+                lost = f"the float is {drop:.0f} m below its float altitude ({top:.0f} m) when {stop}" + (
+                    "" if sink is None else f", sinking at {sink[0]:.2f} m/s over its last {sink[1] / 60.0:.0f} min"
+                )
+                lost += f", {why}"
         if lost is not None:
             rows.append(
                 {
@@ -236,6 +240,23 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
         rows.extend(_sounding_fit(metrics, plan, result, environment))
     verdict = "GO" if all(r["ok"] for r in rows) else "NO-GO"
     return {"verdict": verdict, "criteria": rows, "failed": [r["name"] for r in rows if not r["ok"]]}
+
+
+def _final_sink_rate(result) -> tuple[float, float] | None:
+    """(mean sink rate [m/s], over how long [s]) of the floating body over the
+    last FLOAT_WINDOW_S of the run after its float apex, when it sinks faster
+    than a float may drift (FLOAT_DRIFT_LIMIT_M_S, the holds_float rule);
+    None otherwise."""
+    body, apex = result.body("payload"), result.first_event("float_apex", "payload")
+    if body is None or apex is None:
+        return None
+    t, z = body.time_s, body.altitude_m
+    sel = t >= max(apex.time_s, t[-1] - FLOAT_WINDOW_S)
+    if np.count_nonzero(sel) < 2:
+        return None
+    span = float(t[sel][-1] - t[sel][0])
+    rate = float(z[sel][0] - z[sel][-1]) / span if span > 0 else 0.0
+    return (rate, span) if rate > FLOAT_DRIFT_LIMIT_M_S else None
 
 
 def _release_row(metrics: dict) -> dict:

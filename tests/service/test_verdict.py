@@ -432,3 +432,18 @@ def test_a_tow_balloon_that_bursts_before_the_release_is_no_go_with_that_reason(
     v = plans.run_plan(scenarios.load_plan("paper-exp1-dual")).verdict
     row = {r["name"]: r for r in v["criteria"]}["releases_before_burst"]
     assert row["ok"] and row["margin"] > 0 and "before the tow balloon burst" in row["detail"]
+
+
+def test_a_float_sinking_when_the_hold_ends_is_no_go_before_it_is_1_km_down():
+    # paper-exp2-single leaking helium at 40 times LDPE's diffusivity, thermal, the
+    # default 2 h hold: 780 m under its float and sinking at 0.4-0.7 m/s when the
+    # hold ends. Under 1 km down it was a GO (and P(GO) 0.95 over 40 members).
+    d = json.loads(scenarios.load_plan("paper-exp2-single").model_dump_json())
+    next(c for c in d["stack"] if c["type"] == "zero_pressure")["film_overrides"] = {"gas_diffusivity_m2_s": 4e-11}
+    pred = plans.run_plan(parse_plan(json.dumps(d)))
+    assert pred.metrics["holds_float"] and pred.verdict["failed"] == ["stays_aloft"]
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["stays_aloft"]
+    assert "m below its float altitude" in row["detail"] and "sinking at 0.4" in row["detail"], row["detail"]
+    assert "over its last 30 min" in row["detail"]
+    # Without the leak the same float holds to the end of its hold: a GO.
+    assert plans.run_plan(scenarios.load_plan("paper-exp2-single")).verdict["verdict"] == "GO"
