@@ -551,6 +551,14 @@ class Criteria(Strict):
     float_altitude_max_m: float | None = Field(
         None, description="Highest acceptable float altitude [m MSL]", examples=[27500.0]
     )
+    max_design_altitude_error_m: float | None = Field(
+        1000.0,
+        ge=0,
+        le=100_000.0,
+        description="design_altitude, for a plan with design_altitude_m: how far the float may settle from it, "
+        "above or below, or a latex flight's highest altitude fall short of it [m]; null: not checked",
+        examples=[1000.0],
+    )
     require_float: StrictBool = Field(True, description="A zero-pressure system must hold float", examples=[True])
     require_burst: StrictBool = Field(
         True,
@@ -730,7 +738,10 @@ class LaunchPlan(Strict):
     stack: list[Component] = Field(min_length=1, description="Components from top to bottom")
     release: Release | None = Field(None, description="Release trigger (needs a release_unit in the stack)")
     design_altitude_m: Positive | None = Field(
-        None, description="Intended float altitude of the payload [m MSL]", examples=[26700.0]
+        None,
+        description="Intended float altitude of the payload; of a latex flight, the altitude it must reach "
+        "(criteria.max_design_altitude_error_m) [m MSL]",
+        examples=[26700.0],
     )
     atmosphere: Atmosphere = Field(default_factory=Atmosphere)
     radiation: Radiation = Field(default_factory=Radiation)

@@ -86,6 +86,8 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
                 + " (too little free lift for its load?); a floater flown on purpose sets criteria.require_burst false"
             )
         rows.append(row)
+    if plan.design_altitude_m is not None and c.max_design_altitude_error_m is not None and lifted_off:
+        rows.append(_design_row(metrics, plan.design_altitude_m, c.max_design_altitude_error_m, floats))
     if plan.release is not None and lifted_off:
         rows.append(_release_row(metrics))
     if c.require_float and floats:
@@ -257,6 +259,25 @@ def _final_sink_rate(result) -> tuple[float, float] | None:
     span = float(t[sel][-1] - t[sel][0])
     rate = float(z[sel][0] - z[sel][-1]) / span if span > 0 else 0.0
     return (rate, span) if rate > FLOAT_DRIFT_LIMIT_M_S else None
+
+
+def _design_row(metrics: dict, design_m: float, limit_m: float, floats: bool) -> dict:
+    """A float within ``limit_m`` of the design altitude, above or below; a
+    latex flight's highest altitude no more than ``limit_m`` short of it."""
+    if floats:
+        got = metrics.get("float_altitude_m")
+        err = None if got is None else abs(got - design_m)
+        detail = (
+            "the flight never reached float"
+            if got is None
+            else f"floats at {got:.0f} m, {abs(got - design_m):.0f} m {'above' if got > design_m else 'below'} "
+            f"the plan's design_altitude_m ({design_m:.0f} m)"
+        )
+    else:
+        got = metrics.get("max_altitude_m")
+        err = None if got is None else max(0.0, design_m - got)
+        detail = f"climbs to {got:.0f} m against the plan's design_altitude_m ({design_m:.0f} m)"
+    return _row("design_altitude", err, limit_m, "m", detail)
 
 
 def _release_row(metrics: dict) -> dict:

@@ -95,7 +95,7 @@ def test_ballast_holds_the_nasa_balloon_above_30_km_for_a_night():
 
 def test_the_night_floor_criterion_on_hand_built_metrics():
     plan = scenarios.load_plan("nasa-zpb-ballast-night")  # min_night_altitude_m 30 km
-    base = {"holds_float": True, "landed_at_night": False}
+    base = {"holds_float": True, "float_altitude_m": 36_700.0, "landed_at_night": False}
     ok = evaluate({**base, "night_min_altitude_m": 30_400.0}, plan)
     low = evaluate({**base, "night_min_altitude_m": 29_000.0}, plan)
     assert ok["verdict"] == "GO" and low["failed"] == ["min_night_altitude_m"]
@@ -109,7 +109,13 @@ def test_a_night_the_simulation_leaves_before_sunrise_cannot_pass():
     # A float still sinking when float_hold_s ends, in the dark, may yet land
     # that night: neither night criterion can say it survives.
     plan = scenarios.load_plan("nasa-zpb-ballast-night")
-    part = {"holds_float": True, "landed_at_night": False, "night_to_sunrise": False, "night_min_altitude_m": 30_400.0}
+    part = {
+        "holds_float": True,
+        "float_altitude_m": 36_700.0,
+        "landed_at_night": False,
+        "night_to_sunrise": False,
+        "night_min_altitude_m": 30_400.0,
+    }
     v = evaluate(part, plan)
     assert v["verdict"] == "NO-GO" and set(v["failed"]) == {"survives_the_night", "min_night_altitude_m"}
     rows = {r["name"]: r for r in v["criteria"]}

@@ -297,11 +297,12 @@ def test_holds_float_and_failure_shares_agree_with_the_members():
     assert e.metrics["holds_float"]["count"] == 40
     assert e.metrics["holds_float"]["share_true"] == pytest.approx(1.0 - failed)
     # Without the float criteria the members that fail are those whose tow burst
-    # before the release fired, and only on that.
+    # before the release fired (those that then never floated miss the design altitude too).
     e = library.ensemble(
         "paper-exp1-dual", members=40, seed=1, thermal=False, processes=1, criteria__require_float=False
     )
-    assert set(e.criteria_failure_share) == {"releases_before_burst"}
+    assert set(e.criteria_failure_share) <= {"releases_before_burst", "design_altitude"}
+    assert e.criteria_failure_share.get("design_altitude", 0.0) <= e.criteria_failure_share["releases_before_burst"]
     assert e.p_go == pytest.approx(1.0 - e.criteria_failure_share["releases_before_burst"])
 
 

@@ -189,7 +189,12 @@ def test_a_float_that_lands_before_the_hold_ends_outside_the_night_is_no_go():
     # Polar summer (no sunset) or a second night: holds_float and
     # survives_the_night both pass, yet the float is down before float_hold_s ends.
     plan = scenarios.load_plan("paper-exp2-single")
-    held = {"holds_float": True, "landed_at_night": None, "payload_landing_time_s": 63_720.0}
+    held = {
+        "holds_float": True,
+        "float_altitude_m": 26_700.0,
+        "landed_at_night": None,
+        "payload_landing_time_s": 63_720.0,
+    }
     v = evaluate(held, plan)
     row = {r["name"]: r for r in v["criteria"]}["stays_aloft"]
     assert v["failed"] == ["stays_aloft"] and "17.7 h after launch" in row["detail"]
@@ -419,7 +424,8 @@ def test_a_tow_balloon_that_bursts_before_the_release_is_no_go_with_that_reason(
     m = pred.metrics
     assert m["holds_float"] and m["burst_time_s"] < m["release_time_s"]
     row = {r["name"]: r for r in v["criteria"]}["releases_before_burst"]
-    assert v["failed"] == ["releases_before_burst"]
+    # It floats too high as well (32.6 km against its 26.7 km design).
+    assert sorted(v["failed"]) == ["design_altitude", "releases_before_burst"]
     assert row["margin"] == pytest.approx(m["burst_time_s"] - m["release_time_s"]) and row["margin"] < -3600
     assert f"{m['release_time_s'] - m['burst_time_s']:.0f} s before the release fired at 29000 m" in row["detail"]
     # Released above anything the tow reaches, the release never fires.
@@ -447,3 +453,34 @@ def test_a_float_sinking_when_the_hold_ends_is_no_go_before_it_is_1_km_down():
     assert "over its last 30 min" in row["detail"]
     # Without the leak the same float holds to the end of its hold: a GO.
     assert plans.run_plan(scenarios.load_plan("paper-exp2-single")).verdict["verdict"] == "GO"
+
+
+def test_a_float_far_from_its_design_altitude_is_no_go():
+    # paper-exp3-dual-42km with the thermal model: an evening launch that settles
+    # near 32.9 km through the night, 9 km under its 42 km design: it was a GO.
+    pred = plans.run_plan(scenarios.load_plan("paper-exp3-dual-42km"))
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["design_altitude"]
+    assert pred.verdict["failed"] == ["design_altitude"] and row["threshold"] == 1000.0
+    assert row["value"] == pytest.approx(42_000.0 - pred.metrics["float_altitude_m"]) and row["value"] > 8000
+    assert "m below the plan's design_altitude_m (42000 m)" in row["detail"]
+    # The NASA balloon floats 0.1 km under its 36.7 km: inside the default 1 km.
+    pred = plans.run_plan(scenarios.load_plan("nasa-reference-zpb"))
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["design_altitude"]
+    assert row["ok"] and row["value"] < 300 and pred.verdict["verdict"] == "GO"
+    # A latex flight must reach it: a Totex 1200 g to 40 km bursts near 35 km.
+    v, pred = _verdict(_plan_with(design_altitude_m=40_000.0))
+    row = {r["name"]: r for r in v["criteria"]}["design_altitude"]
+    assert v["failed"] == ["design_altitude"]
+    assert row["value"] == pytest.approx(40_000.0 - pred.metrics["max_altitude_m"])
+    # Off when the criterion is null, or when the plan gives no design altitude.
+    v, _ = _verdict(_plan_with(design_altitude_m=40_000.0, criteria={"max_design_altitude_error_m": None}))
+    assert v["verdict"] == "GO" and "design_altitude" not in {r["name"] for r in v["criteria"]}
+    v, _ = _verdict(_plan())
+    assert "design_altitude" not in {r["name"] for r in v["criteria"]}
+
+
+def _plan_with(criteria=None, **fields):
+    d = json.loads(scenarios.load_plan("weather-balloon-totex-1200").model_dump_json())
+    d.update(fields)
+    d["criteria"] = criteria or {}
+    return parse_plan(json.dumps(d))
