@@ -242,8 +242,12 @@ def test_pool_processes_take_sigterm_whatever_the_host_installed():
 
     previous = signal.signal(signal.SIGTERM, _graceful_stop)
     try:
-        with mp.get_context("fork").Pool(1) as plain:
+        plain = mp.get_context("fork").Pool(1)
+        try:
             assert plain.apply(signal.getsignal, (signal.SIGTERM,)) is _graceful_stop
+        finally:  # not terminate(): that is the hang this test is about, and it hung the suite
+            plain.close()
+            plain.join()
         with mp.get_context("fork").Pool(1, initializer=E._pool_process_signals) as pool:
             assert pool.apply(signal.getsignal, (signal.SIGTERM,)) == signal.SIG_DFL
     finally:
