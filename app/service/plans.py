@@ -408,8 +408,22 @@ def run_plan(
         *result.warnings,
         *fm.warnings,
         *_ascent_rate_warnings(plan, metrics),
+        *_hold_end_warnings(result, metrics),
     )
     return Prediction(plan, system, result, metrics, all_warnings, verdict)
+
+
+def _hold_end_warnings(result, metrics: dict) -> list[str]:
+    """A float the run leaves in the air before any sunset: the verdict sees
+    neither its night nor its landing, which a crew may take for passed."""
+    body = result.body("payload")
+    if body is None or body.end_reason != "end" or metrics.get("sunset_time_s") is not None:
+        return []
+    return [
+        f"payload: still floating when options.float_hold_s ends, {body.time_s[-1] / 3600.0:.1f} h after launch and "
+        "before any sunset: its night and its landing are not judged; follow it through the night with a longer "
+        "options.float_hold_s, or plan its end before sunset"
+    ]
 
 
 def _plan_wind_warnings(plan: S.LaunchPlan) -> list[str]:

@@ -533,23 +533,27 @@ def _landing_speed(result, limit_m_s: float) -> dict:
     zones fail it)."""
     landings = [e for e in result.events if e.kind == "landing"]
     if not landings:
-        return {
+        row = {
             "name": "landing_speed",
-            "value": "no landing within the simulation",
+            "value": "no body lands within the simulation",
             "threshold": limit_m_s,
             "margin": None,
             "unit": "m/s",
             "ok": True,
             "detail": "no body lands within the simulation",
         }
+        _still_aloft(row, result)
+        return row
     fastest = max(landings, key=lambda e: abs(e.vertical_speed_m_s))
-    return _row(
+    row = _row(
         "landing_speed",
         abs(float(fastest.vertical_speed_m_s)),
         limit_m_s,
         "m/s",
         f"the fastest landing is {fastest.body}'s, its descent rate as it reaches the ground",
     )
+    _still_aloft(row, result)
+    return row
 
 
 #: South of this latitude [deg] the land check is not made: Natural Earth's land
@@ -614,7 +618,25 @@ def _lands_on_land(result) -> dict:
     }
     if unknown:
         _landing_not_predicted(row, unknown, "" if worst is None else value + "; ", "come down at sea")
+    else:
+        _still_aloft(row, result)
     return row
+
+
+def _still_aloft(row: dict, result) -> None:
+    """Name the bodies still floating when ``options.float_hold_s`` ended: their
+    landing is not judged (the flight ends when the crew ends it)."""
+    aloft = [b.name for b in result.bodies if b.end_reason == "end"]
+    if not aloft:
+        return
+    said = f"{row['detail']}; " if row.get("detail") else ""
+    row["detail"] = (
+        said + f"only landings within the simulation are checked: {', '.join(aloft)}, still floating "
+        "when options.float_hold_s ends, lands where and when the flight is ended, which is not predicted"
+    )
+    if row["value"] is None or isinstance(row["value"], str):  # a number (a landing speed) stays one
+        said = "" if row["value"] in (None, "no body lands within the simulation") else f"{row['value']}; "
+        row["value"] = f"{said}{', '.join(aloft)} still aloft when the float hold ends"
 
 
 def _landing_not_predicted(row: dict, unknown: list[tuple[str, str]], before: str, where: str) -> None:
@@ -657,15 +679,8 @@ def _keep_out(result, zone) -> dict:
         "ok": bool(ok),
     }
     unknown = [(b.name, _LANDING_UNKNOWN[b.end_reason]) for b in result.bodies if b.end_reason in _LANDING_UNKNOWN]
-    aloft = [b.name for b in result.bodies if b.end_reason == "end"]
-    if aloft and not unknown:
-        # A float comes down when the crew ends it, which the plan does not say.
-        said = "" if worst is None else f"{row['value']}; "
-        row.update(
-            value=f"{said}{', '.join(aloft)} still aloft when the float hold ends",
-            detail="only landings within the simulation are checked: a body still floating when "
-            "options.float_hold_s ends lands where and when the flight is ended",
-        )
+    if not unknown:  # a float comes down when the crew ends it, which the plan does not say
+        _still_aloft(row, result)
     if unknown:
         _landing_not_predicted(row, unknown, "", "land inside the zone")
     return row

@@ -484,3 +484,22 @@ def _plan_with(criteria=None, **fields):
     d.update(fields)
     d["criteria"] = criteria or {}
     return parse_plan(json.dumps(d))
+
+
+def test_a_float_the_run_leaves_aloft_is_named_in_every_landing_row_and_warned():
+    # paper-exp2-single floats until its 2 h hold ends, before sunset: lands_on_land
+    # and landing_speed passed saying only "no body lands within the simulation",
+    # and no warning said that neither its night nor its landing was judged.
+    d = json.loads(scenarios.load_plan("paper-exp2-single").model_dump_json())
+    plan = parse_plan(json.dumps({**d, "criteria": {"max_landing_speed_m_s": 8}}))
+    pred = plans.run_plan(plan)
+    rows = {r["name"]: r for r in pred.verdict["criteria"]}
+    for name in ("lands_on_land", "landing_speed"):
+        assert rows[name]["value"] == "payload still aloft when the float hold ends", rows[name]
+        assert "lands where and when the flight is ended, which is not predicted" in rows[name]["detail"]
+    assert any(
+        w.startswith("payload: still floating when options.float_hold_s ends") and "before any sunset" in w
+        for w in pred.warnings
+    ), pred.warnings
+    # A flight that lands has no such warning.
+    assert not any("still floating" in w for w in plans.run_plan(_plan(), thermal=False).warnings)
