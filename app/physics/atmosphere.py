@@ -454,6 +454,9 @@ class ProfileSource:
     wind_bottom_m : float
         Lowest level with a measured wind [m MSL]; ``inf`` when the profile
         has none, ``-inf`` when not recorded.
+    wind_gap_m : (float, float) or None
+        Lower and upper heights [m MSL] of the widest stretch between two
+        consecutive levels with a measured wind; None under two such levels.
     """
 
     station: str | None
@@ -464,6 +467,7 @@ class ProfileSource:
     top_m: float
     wind_top_m: float = float("inf")
     wind_bottom_m: float = float("-inf")
+    wind_gap_m: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -598,6 +598,15 @@ class Criteria(Strict):
         "null: not checked",
         examples=[1000.0],
     )
+    max_wind_gap_m: float | None = Field(
+        5000.0,
+        ge=0,
+        le=100_000.0,
+        description="sounding_wind_gap: the widest stretch without a measured wind, between two of a sounding's "
+        "winds, the flight may cross on interpolated wind [m] (a sounding's mandatory levels are at most about "
+        "4.6 km apart below 10 hPa); null: not checked",
+        examples=[5000.0],
+    )
     max_sounding_distance_km: float | None = Field(
         300.0,
         gt=0,

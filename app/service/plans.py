@@ -43,7 +43,7 @@ from app.physics.system import (
 from app.physics.thermal import FILM_MATERIALS, RadiationEnvironment
 from app.schemas import plan as S
 from app.service.verdict import evaluate
-from app.soundings.model import WIND_WARN_M_S
+from app.soundings.model import GAP_WARN_M, WIND_WARN_M_S
 
 
 def build_environment(plan: S.LaunchPlan) -> Environment:
@@ -405,12 +405,34 @@ def run_plan(
     all_warnings = (
         *warnings,
         *([] if environment is not None else _plan_wind_warnings(plan)),
+        *([] if environment is not None else _plan_wind_top_warnings(plan, result)),
         *result.warnings,
         *fm.warnings,
         *_ascent_rate_warnings(plan, metrics),
         *_hold_end_warnings(result, metrics),
     )
     return Prediction(plan, system, result, metrics, all_warnings, verdict)
+
+
+def _plan_wind_top_warnings(plan: S.LaunchPlan, result) -> list[str]:
+    """A plan whose winds end far below where the flight climbs flies the rest
+    on its highest wind (or none): the sounding reader's warning, for a plan."""
+    atmosphere = plan.atmosphere
+    heights = [
+        lv.altitude_m
+        for lv in (atmosphere.levels or atmosphere.wind)
+        if lv.altitude_m is not None and (lv.speed_m_s is not None or lv.u_m_s is not None)
+    ]
+    if not heights:
+        return []
+    top_wind, flown = max(heights), max(float(np.max(b.altitude_m)) for b in result.bodies)
+    if flown - top_wind <= GAP_WARN_M:
+        return []
+    held = "its highest wind" if atmosphere.wind_above_top == "hold" else "no wind"
+    return [
+        f"plan: its winds end at {top_wind:.0f} m, {flown - top_wind:.0f} m below the flight's top ({flown:.0f} m): "
+        f"above them it flies on {held}"
+    ]
 
 
 def _hold_end_warnings(result, metrics: dict) -> list[str]:
@@ -435,6 +457,11 @@ def _plan_wind_warnings(plan: S.LaunchPlan) -> list[str]:
             winds.append((level.altitude_m, level.speed_m_s))
         elif level.u_m_s is not None and level.v_m_s is not None:
             winds.append((level.altitude_m, math.hypot(level.u_m_s, level.v_m_s)))
+    if not winds:
+        return [
+            "plan: no winds: the flight drifts with none and lands where it was launched; give the day's winds "
+            "(a sounding, or atmosphere.wind) for a landing point"
+        ]
     strong = [(z, w) for z, w in winds if w > WIND_WARN_M_S]
     if not strong:
         return []

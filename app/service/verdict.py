@@ -217,9 +217,11 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
             speed, why = (
                 None,
                 (
-                    f"the air flown has no wind below {lowest:.0f} m, {lowest - site_m:.0f} m above the site, so the "
-                    "launch wind is not known: measure it at the site"
-                ),
+                    "the air flown gives no wind at all"
+                    if math.isinf(lowest)
+                    else f"the air flown has no wind below {lowest:.0f} m, {lowest - site_m:.0f} m above the site"
+                )
+                + ", so the launch wind is not known: measure it at the site",
             )
         else:
             u, v = environment.wind_at(site_m)
@@ -402,12 +404,22 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
                     f"{src.bottom_m:.0f} m (air below it is extrapolated)",
                 )
             )
-    if c.max_extrapolation_m is not None and math.isfinite(environment.measured_top_m):
-        top = (
-            max(float(np.max(b.altitude_m)) for b in result.bodies)
-            if result is not None
-            else metrics.get("max_altitude_m")
+    gap = None if src is None else src.wind_gap_m
+    if c.max_wind_gap_m is not None and gap is not None and gap[1] - gap[0] > c.max_wind_gap_m:
+        flown = _flight_top_m(metrics, result)
+        crossed = None if flown is None else max(0.0, min(flown, gap[1]) - gap[0])
+        rows.append(
+            _row(
+                "sounding_wind_gap",
+                crossed,
+                c.max_wind_gap_m,
+                "m",
+                f"the sounding has no wind between {gap[0]:.0f} m and {gap[1]:.0f} m: how much of that stretch the "
+                "flight crosses on wind interpolated between them",
+            )
         )
+    if c.max_extrapolation_m is not None and math.isfinite(environment.measured_top_m):
+        top = _flight_top_m(metrics, result)
         above = None if top is None else max(0.0, top - environment.measured_top_m)
         rows.append(
             _row(
@@ -419,7 +431,7 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
                 "on standard lapse rates",
             )
         )
-        wind_top = math.inf if src is None else src.wind_top_m
+        wind_top = src.wind_top_m if src is not None else _plan_levels_wind_top_m(plan)
         # A sounding's winds end a few hundred metres below its top as a rule; the
         # row is for winds that stop far below it (a sonde that lost its wind) or are absent.
         if environment.measured_top_m - wind_top > c.max_extrapolation_m:
@@ -433,13 +445,36 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
                     held,
                     c.max_extrapolation_m,
                     "m",
-                    "the sounding has no wind: the flight drifts on calm air"
+                    ("the sounding gives" if src is not None else "the plan's levels give") + " no wind: the flight "
+                    "drifts on calm air"
                     if wind_top == -math.inf
                     else f"how far the flight climbs above the sounding's highest wind ({wind_top:.0f} m), "
                     f"where its wind is {'held' if plan.atmosphere.wind_above_top == 'hold' else 'zero'}",
                 )
             )
     return rows
+
+
+def _plan_levels_wind_top_m(plan) -> float:
+    """The highest of the plan's own levels with a wind [m MSL], judged as a
+    sounding's (``-inf``: its levels give none); ``inf`` for a plan without
+    levels (its wind list is warned of, not judged)."""
+    levels = plan.atmosphere.levels
+    if not levels:
+        return math.inf
+    windy = [
+        lv.altitude_m
+        for lv in levels
+        if lv.altitude_m is not None and (lv.speed_m_s is not None or lv.u_m_s is not None)
+    ]
+    return max(windy) if windy else -math.inf
+
+
+def _flight_top_m(metrics: dict, result) -> float | None:
+    """The highest any body of the flight climbed [m MSL]."""
+    if result is not None:
+        return max(float(np.max(b.altitude_m)) for b in result.bodies)
+    return metrics.get("max_altitude_m")
 
 
 def _ground_station(result, metrics, gs) -> list[dict]:
@@ -510,8 +545,8 @@ LAUNCH_WIND_REACH_M = 300.0
 
 def _lowest_wind_m(plan, environment: Environment) -> float:
     """The lowest height with a given wind in the air flown [m MSL]: a
-    sounding's lowest measured wind, or the plan's lowest wind level (a plan
-    with no winds at all flies calm air, which is its wind everywhere)."""
+    sounding's lowest measured wind, or the plan's lowest wind level; ``inf``
+    when the air gives no wind at all (it flies calm air, which nobody said)."""
     src = environment.source
     if src is not None:
         return src.wind_bottom_m
@@ -524,7 +559,7 @@ def _lowest_wind_m(plan, environment: Environment) -> float:
         return math.inf if windy[0].altitude_m is None else windy[0].altitude_m
     if atm.wind:
         return min(w.altitude_m for w in atm.wind)
-    return -math.inf
+    return math.inf
 
 
 def _landing_speed(result, limit_m_s: float) -> dict:

@@ -129,6 +129,7 @@ class Sounding:
             float(np.max(z[thermo])),
             float(np.max(z[windy])) if np.any(windy) else -math.inf,
             float(np.min(z[windy])) if np.any(windy) else math.inf,
+            _widest_gap(z[windy]),
         )
         air = dataclasses.replace(
             Environment.from_levels(z[thermo], t[thermo], p[thermo], dewpoint_K=self.dewpoint_K[thermo]), source=source
@@ -417,3 +418,12 @@ def _merge(i, into, arrays, warnings, line):
             filled = True
     if not filled:
         warnings.append(f"line {line[i]}: duplicate of line {line[into]}; dropped")
+
+
+def _widest_gap(heights_m: np.ndarray) -> tuple[float, float] | None:
+    """(lower, upper) of the widest stretch between consecutive heights [m]."""
+    z = np.unique(heights_m)
+    if len(z) < 2:
+        return None
+    k = int(np.argmax(np.diff(z)))
+    return float(z[k]), float(z[k + 1])

@@ -131,6 +131,32 @@ def test_a_sounding_whose_winds_stop_low_is_no_go_on_its_wind_top():
     assert "no wind" in next(r for r in calm.verdict["criteria"] if r["name"] == "sounding_wind_top")["detail"]
 
 
+@needs_soundings
+def test_a_sounding_without_winds_through_the_jet_is_no_go_on_its_wind_gap():
+    # Winds below 3 km and above 25 km only: the flight crossed 22 km, the jet
+    # included, on wind interpolated between them, and was a GO with a warning.
+    sp = read_sounding((SOUNDINGS / "sp.sounding").read_bytes(), source="sp")
+    here = {"thermal": False, "launch_time_utc": "2012-06-22T11:30:00Z", "launch_site": CAMBORNE}
+
+    def blanked(lo, hi):
+        gap = (sp.height_m > lo) & (sp.height_m < hi)
+        return dataclasses.replace(sp, **{k: np.where(gap, np.nan, getattr(sp, k)) for k in WIND_COLUMNS})
+
+    p = library.predict(TOTEX, sounding=blanked(3000.0, 25_000.0), **here)
+    rows = {r["name"]: r for r in p.verdict["criteria"]}
+    assert "sounding_wind_gap" in p.verdict["failed"] and rows["sounding_wind_gap"]["threshold"] == 5000.0
+    assert 21_000.0 < rows["sounding_wind_gap"]["value"] < 22_500.0, rows["sounding_wind_gap"]
+    assert "no wind between 29" in rows["sounding_wind_gap"]["detail"]
+    # A 3 km gap, as a sounding's mandatory levels can leave, is no finding; nor is the whole sounding.
+    for sounding in (blanked(12_000.0, 15_000.0), sp):
+        assert "sounding_wind_gap" not in {
+            r["name"] for r in library.predict(TOTEX, sounding=sounding, **here).verdict["criteria"]
+        }
+    # Off when the criterion is null.
+    off = library.predict(TOTEX, sounding=blanked(3000.0, 25_000.0), criteria__max_wind_gap_m=None, **here)
+    assert "sounding_wind_gap" not in {r["name"] for r in off.verdict["criteria"]}
+
+
 def test_an_ensemble_verdict_follows_p_go():
     summary = {"p_go": 0.75, "failure_modes": [{"criterion": "holds_float", "share": 0.25, "explanation": "x"}]}
     v = E.ensemble_verdict(summary, TOTEX)

@@ -503,3 +503,40 @@ def test_a_float_the_run_leaves_aloft_is_named_in_every_landing_row_and_warned()
     ), pred.warnings
     # A flight that lands has no such warning.
     assert not any("still floating" in w for w in plans.run_plan(_plan(), thermal=False).warnings)
+
+
+def test_a_plan_without_winds_is_warned_and_its_launch_wind_is_not_known():
+    # wind: [] flew calm air, landed at the launch site, and passed launch_wind at
+    # 0.0 m/s, with no word that nobody had given a wind.
+    d = json.loads(_plan(max_launch_wind_m_s=8.0).model_dump_json())
+    d["atmosphere"]["wind"] = []
+    pred = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["launch_wind"]
+    assert row["value"] is None and not row["ok"] and "gives no wind at all" in row["detail"]
+    assert any(w.startswith("plan: no winds: the flight drifts with none") for w in pred.warnings), pred.warnings
+    # One surface wind, held to the burst: warned of.
+    d["atmosphere"]["wind"] = [{"altitude_m": 0.0, "speed_m_s": 3.0, "direction_deg": 270.0}]
+    pred = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
+    assert any(w.startswith("plan: its winds end at 0 m, ") and "its highest wind" in w for w in pred.warnings)
+    # The bundled plan's winds end at 28 km and it bursts near 32.9 km: warned of (past
+    # 2 km, as the sounding reader warns); the paper's plans' winds reach 42 km: not.
+    assert any(
+        w.startswith("plan: its winds end at 28000 m, 49") for w in plans.run_plan(_plan(), thermal=False).warnings
+    )
+    exp2 = plans.run_plan(scenarios.load_plan("paper-exp2-single"), thermal=False)
+    assert not any("its winds end at" in w for w in exp2.warnings)
+
+
+def test_plan_levels_without_winds_are_judged_as_a_sounding_s():
+    # The same air as plan levels passed where, as a sounding, it failed sounding_wind_top.
+    d = json.loads(_plan(require_landing_on_land=False).model_dump_json())
+    d["atmosphere"] = {
+        "levels": [
+            {"altitude_m": 20.0, "temperature_K": 288.0, "pressure_Pa": 101_000.0},
+            {"altitude_m": 11_000.0, "temperature_K": 216.65, "pressure_Pa": 22_632.0},
+            {"altitude_m": 40_000.0, "temperature_K": 250.0, "pressure_Pa": 290.0},
+        ]
+    }
+    pred = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["sounding_wind_top"]
+    assert pred.verdict["failed"] == ["sounding_wind_top"] and "the plan's levels give no wind" in row["detail"]
