@@ -28,3 +28,17 @@ def test_bundled_fills_reach_their_rates_without_a_warning():
     for name in ("paper-exp1-dual", "weather-balloon-totex-1200"):
         pred = P.run_plan(scenarios.load_plan(name), thermal=False)
         assert not [w for w in pred.warnings if "m/s ascent" in w], name
+
+
+def test_a_free_lift_inside_the_fill_s_weighing_error_is_warned():
+    # A Totex 1200 g with 5 g of free lift (the helper's case, 0.2 % of its gross
+    # lift) climbed at 0.6 m/s and was a GO without a word; the ensemble's 1 % gas
+    # spread grounds a third of its members. Exp. 2's 55.5 g (2.5 %) is outside 2 sigma.
+    d = json.loads(scenarios.load_plan("weather-balloon-totex-1200").model_dump_json())
+    d["stack"][0].pop("ascent_rate_m_s")
+    d["stack"][0]["free_lift_kg"] = 0.005
+    pred = P.run_plan(scenarios.parse_plan(json.dumps(d)), thermal=False)
+    said = [w for w in pred.warnings if "free lift at launch" in w]
+    assert len(said) == 1 and "is 5 g, 0.2" in said[0] and "float unburst" in said[0], pred.warnings
+    for name in ("paper-exp2-single", "weather-balloon-totex-1200", "nasa-reference-zpb"):
+        assert not [w for w in P.run_plan(scenarios.load_plan(name), thermal=False).warnings if "free lift at" in w]
