@@ -53,24 +53,27 @@ def parse_api_keys(spec: str, admin_names: str = "") -> dict[str, ApiKey]:
     """``STRATOPLAN_API_KEYS`` (comma-separated ``KEY`` or ``name:KEY``) and
     ``STRATOPLAN_ADMIN_KEYS`` (comma-separated names) as {key: identity};
     ValueError naming the variable for a bad name, a repeated name or key, or
-    an admin name that names no key."""
+    an admin name that names no key. The message never quotes a key, nor the
+    part of an entry before its ':' when that is not a name (a key written
+    first, ``KEY:name``): an entry is named by its position."""
     table: dict[str, ApiKey] = {}
     admins = {n.strip() for n in admin_names.split(",") if n.strip()}
-    for item in (i.strip() for i in spec.split(",")):
-        if not item:
-            continue
+    for position, item in enumerate((i for i in (i.strip() for i in spec.split(",")) if i), start=1):
         name, sep, key = item.partition(":")
         if not sep:
             name, key = "key-" + hashlib.sha256(item.encode()).hexdigest()[:12], item
         elif not KEY_NAME.fullmatch(name) or not key:
             raise ValueError(
-                f"STRATOPLAN_API_KEYS: {name!r} must be name:KEY with a name of 1-64 letters, digits, '_', '.', '-'"
+                f"STRATOPLAN_API_KEYS: entry {position} must be name:KEY with a name of 1-64 letters, digits, "
+                "'_', '.', '-'"
             )
         if key in table:
             raise ValueError("STRATOPLAN_API_KEYS: a key is listed twice")
         if any(k.owner == name for k in table.values()):
             raise ValueError(f"STRATOPLAN_API_KEYS: the name {name!r} is used twice")
         table[key] = ApiKey(name, name in admins)
+    if admins & table.keys():
+        raise ValueError("STRATOPLAN_ADMIN_KEYS lists a key itself: give the key's name (name:KEY)")
     unknown = admins - {k.owner for k in table.values()}
     if unknown:
         raise ValueError(f"STRATOPLAN_ADMIN_KEYS names no key of STRATOPLAN_API_KEYS: {', '.join(sorted(unknown))}")
@@ -240,6 +243,8 @@ class Settings(BaseSettings):
     def _keys(self) -> Settings:
         keys = self.keys  # a bad key list fails here, naming the variable, not on the first request
         names = {k.owner for k in keys.values()}
+        if self.sounding_dir_owner in keys:
+            raise ValueError("STRATOPLAN_SOUNDING_DIR_OWNER is a key itself: give the key's name (name:KEY)")
         if keys and self.sounding_dir_owner and self.sounding_dir_owner not in names:
             raise ValueError(
                 f"STRATOPLAN_SOUNDING_DIR_OWNER names no key of STRATOPLAN_API_KEYS: {self.sounding_dir_owner}"

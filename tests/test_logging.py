@@ -172,6 +172,29 @@ def test_a_bad_setting_names_its_variable_and_never_shows_the_values(monkeypatch
     assert load_settings().rate_limit_scope == "process"
 
 
+KEY = "9f8e7d6c5b4a39281706f5e4d3c2b1a0" * 3  # over 64 characters: not a key name
+
+
+@pytest.mark.parametrize(
+    "env, says",
+    [
+        # A key written before its name, or in a variable that takes names: the message quoted the key.
+        ({"STRATOPLAN_API_KEYS": f"ops:k1,{KEY}:field"}, "STRATOPLAN_API_KEYS: entry 2 must be name:KEY"),
+        ({"STRATOPLAN_API_KEYS": f"ops:{KEY[:32]}", "STRATOPLAN_ADMIN_KEYS": KEY[:32]}, "STRATOPLAN_ADMIN_KEYS"),
+        (
+            {"STRATOPLAN_API_KEYS": f"ops:{KEY[:32]}", "STRATOPLAN_SOUNDING_DIR_OWNER": KEY[:32]},
+            "STRATOPLAN_SOUNDING_DIR_OWNER",
+        ),
+    ],
+)
+def test_a_bad_key_setting_never_shows_a_key(monkeypatch, env, says):
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    with pytest.raises(SettingsError) as exc:
+        load_settings()
+    assert says in str(exc.value) and KEY[:32] not in str(exc.value), exc.value
+
+
 @pytest.mark.parametrize(
     "env, says",
     [
