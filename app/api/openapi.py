@@ -84,8 +84,8 @@ PROBLEM_DESCRIPTIONS = {
     409: "Conflict: the resource is not in a state that has this",
     410: "Gone: the retention policy deleted this result (the job stays)",
     413: "Payload Too Large: the body is over the service's limit",
-    422: "Invalid request: a parameter or the body fails validation (field names it), "
-    "or what it asks for cannot be done (code says why)",
+    422: "Invalid request: a parameter or the body fails validation (field names it; code invalid_plan for "
+    "a field of the plan flown, invalid_input for any other), or what it asks for cannot be done (code says why)",
     429: "Too Many Requests: over the rate limit; Retry-After says when to try again",
 }
 PROBLEM_HEADERS = {
@@ -120,8 +120,9 @@ TAWHIRI_ERROR = {
 
 def problem_schema(status: int) -> dict[str, Any]:
     """The problem document of ``status``: its ``code`` is one of the codes
-    app.errors.ERROR_TABLE gives that status (absent for the HTTP layer's
-    errors: an unparseable request, a key, the body limit, the rate limit)."""
+    app.errors.ERROR_TABLE gives that status (a request FastAPI refuses is
+    ``invalid_plan`` or ``invalid_input``, app.api.problems.invalid_request;
+    absent for the HTTP layer's other errors: a key, the body limit, the rate limit)."""
     narrow: dict[str, Any] = {"status": {"const": status}}
     codes = sorted({info.code for info in ERROR_TABLE.values() if info.status == status})
     if codes:

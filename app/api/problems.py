@@ -18,8 +18,17 @@ from sqlalchemy.exc import InterfaceError, OperationalError
 from starlette.exceptions import HTTPException
 from starlette.routing import compile_path
 
-from app.errors import DATABASE_UNAVAILABLE, StratoplanError, error_attributes, error_info
+from app.errors import (
+    DATABASE_UNAVAILABLE,
+    ERROR_TABLE,
+    InputError,
+    PlanError,
+    StratoplanError,
+    error_attributes,
+    error_info,
+)
 from app.logs import get_logger
+from app.schemas.plan import LaunchPlan
 
 log = get_logger("api.problems")
 
@@ -75,24 +84,45 @@ def error_answer(path: str, status: int, title: str, detail: str, **extra) -> JS
     return tawhiri_error(status, detail) if is_tawhiri(path) else problem(status, title, detail, **extra)
 
 
-async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
-    """A request FastAPI could not parse: the first error names the field, all are listed."""
+#: A request's fields that are (or override) the plan it flies: a validation
+#: error in one is the plan's, as the service's own plan checks say.
+PLAN_FIELDS = frozenset({"plan", "launch_site", "launch_time_utc", "criteria"})
+
+
+def _in_plan(request: Request, loc: tuple) -> bool:
+    """Whether a validation error at ``loc`` lies in the launch plan a request
+    flies: anywhere in a body that is a plan (POST /v1/plans), or in a body's
+    ``plan`` or one of the fields that override it (:data:`PLAN_FIELDS`)."""
+    if not loc or loc[0] != "body":
+        return False
+    body = getattr(getattr(request.scope.get("route"), "body_field", None), "field_info", None)
+    return getattr(body, "annotation", None) is LaunchPlan or (len(loc) > 1 and loc[1] in PLAN_FIELDS)
+
+
+async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
+    """A request FastAPI could not parse: the first error names the field, all
+    are listed. Its ``code`` is the one the service's own checks give the same
+    field: ``invalid_plan`` in the plan (:func:`_in_plan`), else ``invalid_input``."""
     err = exc.errors()[0]
     if err.get("type") == "json_invalid":  # its loc is (body, character offset): no field to name
         at = err["loc"][1] if len(err["loc"]) > 1 else "?"
         why = (err.get("ctx") or {}).get("error", err["msg"])
+        info = ERROR_TABLE[InputError]
         return problem(
             422,
-            "Invalid request",
+            info.title,
             f"body: not valid JSON at character {at} ({why})",
+            code=info.code,
             field="body",
             errors=[{"field": "body", "message": f"not valid JSON at character {at} ({why})"}],
         )
     loc = ".".join(str(x) for x in err["loc"] if x != "body") or "body"
+    info = ERROR_TABLE[PlanError if _in_plan(request, tuple(err["loc"])) else InputError]
     return problem(
         422,
-        "Invalid request",
+        info.title,
         f"{loc}: {err['msg']}",
+        code=info.code,
         field=loc,
         errors=[{"field": ".".join(str(x) for x in e["loc"]), "message": e["msg"]} for e in exc.errors()],
     )

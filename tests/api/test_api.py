@@ -10,6 +10,7 @@ from fastapi.testclient import TestClient
 
 from app import scenarios
 from app.api.main import create_app
+from app.errors import ERROR_TABLE, InputError, PlanError
 from app.service import jobs
 from app.service import predictions as svc
 from app.settings import Settings
@@ -300,6 +301,49 @@ def test_bad_input_is_problem_details_naming_the_field(env):
     for route in ("/v1/simulations", "/v1/studies"):
         r = client.post(route, json={"scenario": "weather-balloon-totex-1200"}, headers={"Idempotency-Key": "k" * 201})
         assert r.status_code == 422 and r.json()["field"] == "header.Idempotency-Key", r.text
+
+
+def test_every_422_carries_a_code_a_client_can_switch_on(env):
+    # A bad field of an inline plan was a 422 with a field but no code, while the same plan's criteria gave
+    # invalid_plan: FastAPI's refusals had none. Now the plan's fields are invalid_plan whoever checks them.
+    client, _ = env
+    plan = client.get("/v1/scenarios/weather-balloon-totex-1200").json()
+    bad = {**plan, "stack": [*plan["stack"][:2], {**plan["stack"][2], "mass_kg": -1}]}
+    scenario = {"scenario": "weather-balloon-totex-1200"}
+    multipart = {"content-type": "multipart/form-data; boundary=b"}
+    titles = {"invalid_plan": ERROR_TABLE[PlanError].title, "invalid_input": ERROR_TABLE[InputError].title}
+    for (method, path, kwargs), code, field in (
+        (("POST", "/v1/simulations", {"json": {"plan": bad}}), "invalid_plan", "plan.stack.2.payload.mass_kg"),
+        (("POST", "/v1/plans", {"json": bad}), "invalid_plan", "stack.2.payload.mass_kg"),
+        (("POST", "/v1/inflation", {"json": {"plan": bad, "targets": {}}}), "invalid_plan", "plan.stack.2"),
+        (("POST", "/v1/studies", {"json": {"plan": bad}}), "invalid_plan", "plan.stack.2.payload.mass_kg"),
+        (
+            (
+                "POST",
+                "/v1/simulations",
+                {"json": {**scenario, "launch_site": {"latitude_deg": 95, "longitude_deg": 0}}},
+            ),
+            "invalid_plan",
+            "launch_site.latitude_deg",
+        ),
+        (("POST", "/v1/simulations", {"json": {**scenario, "criteria": {"max_age": 3}}}), "invalid_plan", "criteria"),
+        (("POST", "/v1/simulations", {"json": {**scenario, "thermal": "no"}}), "invalid_input", "thermal"),
+        (("POST", "/v1/simulations", {"json": {**scenario, "ensemble": {"members": 0}}}), "invalid_input", "ensemble"),
+        (("POST", "/v1/schedules", {"json": {**scenario, "interval_s": 1}}), "invalid_input", "interval_s"),
+        (("GET", "/v1/simulations?limit=0", {}), "invalid_input", "query.limit"),
+        (
+            ("POST", "/v1/simulations", {"content": b'{"scenario": ', "headers": {"content-type": "application/json"}}),
+            "invalid_input",
+            "body",
+        ),
+        (("POST", "/v1/soundings", {"content": b"--b--\r\n", "headers": multipart}), "invalid_input", "file"),
+        (("POST", "/v1/soundings", {"content": b"random words\n"}), "unreadable_sounding", None),
+    ):
+        r = client.request(method, path, **kwargs)
+        doc = r.json()
+        assert r.status_code == 422 and doc.get("code") == code, (path, r.text)
+        assert doc["title"] == titles.get(code, doc["title"]), (path, doc)
+        assert field is None or doc["field"].startswith(field), (path, doc)
 
 
 def test_cancel_and_conflicts(env):

@@ -6,8 +6,8 @@ from fastapi import APIRouter, Query, Request
 
 from app.api.deps import DB, Limit, Offset, PathId, Who
 from app.api.openapi import answer, bad_request, problems
-from app.api.problems import problem
 from app.api.responses import SoundingDetail, SoundingList, StoredSounding
+from app.errors import InputError
 from app.service import predictions as svc
 from app.store.models import SoundingRow
 
@@ -76,7 +76,7 @@ async def post_sounding(
         form = await request.form()
         upload = form.get("file")
         if upload is None or isinstance(upload, str):
-            return problem(422, "Invalid request", "multipart body needs a 'file' field", field="file")
+            raise InputError("multipart body needs a 'file' field", field="file")
         data = await upload.read()
         source = upload.filename or "upload"
     else:
