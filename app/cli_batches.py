@@ -182,8 +182,8 @@ def run_ensemble(args, plan, sounding, thermal) -> int:
         p = f["properties"]
         if p["sigma"] == 1:
             print(
-                f"  {p['point']} 1-sigma ellipse: {p['semi_major_m'] / 1000:.1f} x {p['semi_minor_m'] / 1000:.1f} km, "
-                f"major axis {p['major_axis_azimuth_deg']:.0f} deg"
+                f"  {p['point']} 1-sigma ellipse: semi-axes {p['semi_major_m'] / 1000:.1f} x "
+                f"{p['semi_minor_m'] / 1000:.1f} km, major axis at {p['major_axis_azimuth_deg']:.0f} deg from north"
             )
     return 0
 
