@@ -447,7 +447,8 @@ class EnsembleSummary(Answer):
     )
     points_members: int = absent(
         description="How many members' points are listed: all of them, or the first 2000 of a larger ensemble "
-        "(the ellipses and statistics use every member; absent on ensembles stored before it was counted)",
+        "(the ellipses and statistics use every member; absent with points=false, as points is, and on "
+        "ensembles stored before it was counted)",
         examples=[200],
     )
 

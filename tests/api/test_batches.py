@@ -58,6 +58,8 @@ def test_ensemble_runs_as_chunks_and_reports_its_distribution(env):
     assert len([f for f in ens["points"]["features"] if f["properties"]["point"] == "landing:payload"]) == 12
     small = client.get(f"{r.headers['location']}?points=false").json()["ensemble"]
     assert "points" not in small and small["dispersion"] == ens["dispersion"]
+    # points_members says how many points are listed: with none listed it is left out too (it said 12).
+    assert ens["points_members"] == 12 and "points_members" not in small
     # The nominal flight is there too: its metrics, verdict and trajectory.
     assert (
         done["verdict"]["failed"] == ["p_go"] and done["verdict"]["member_failures"][0]["criterion"] == "lands_on_land"

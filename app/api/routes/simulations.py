@@ -114,7 +114,8 @@ def get_simulation(
     row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     out = simulation_json(row, svc.result_of(session, sim_id), svc.live_progress(session, row))
     if not points and isinstance(out.get("ensemble"), dict) and "points" in out["ensemble"]:
-        out["ensemble"] = {k: v for k, v in out["ensemble"].items() if k != "points"}
+        # points_members counts the points listed: none are, so it goes with them.
+        out["ensemble"] = {k: v for k, v in out["ensemble"].items() if k not in ("points", "points_members")}
     return out
 
 
