@@ -74,16 +74,21 @@ def _now() -> datetime:
 
 def first_slot(interval_s: int | None, cron: str | None, now: datetime) -> datetime:
     """The first slot of a timetable set (or made active) at ``now``: now
-    itself for an interval, the next cron slot strictly after now otherwise."""
+    itself, to the whole second, for an interval (so every slot, and a run's
+    launch time, is a whole second as a cron's are); the next cron slot
+    strictly after now otherwise."""
     if interval_s is not None:
-        return now
+        return now.replace(microsecond=0)
     return croniter(cron, now).get_next(datetime)
 
 
 def step(interval_s: int | None, cron: str | None, due: datetime, now: datetime) -> tuple[datetime, datetime]:
     """(the slot to fire, the next slot) for a schedule due at ``due`` <= ``now``:
-    the latest slot at or before now, and the first strictly after it."""
+    the latest slot at or before now, and the first strictly after it. An
+    interval's slots are whole seconds (one stored with a fraction, before
+    :func:`first_slot` dropped it, loses it here)."""
     if interval_s is not None:
+        due = due.replace(microsecond=0)
         k = math.floor((now - due).total_seconds() / interval_s)
         slot = due + timedelta(seconds=max(k, 0) * interval_s)
         return slot, slot + timedelta(seconds=interval_s)

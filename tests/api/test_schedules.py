@@ -140,6 +140,8 @@ def test_runs_latest_and_deliveries(api):
     slot = datetime.fromisoformat(run["slot_at"].replace("Z", "+00:00"))
     launch = datetime.fromisoformat(run["launch_time_utc"].replace("Z", "+00:00"))
     assert launch - slot == timedelta(seconds=600)
+    # Whole seconds, as every other time the service gives (they carried the creation's microseconds).
+    assert "." not in run["slot_at"] + run["launch_time_utc"], run
     assert jobs.work_one(factory, "w1", 60, 3) == run_id
     (run,) = client.get(f"/v1/schedules/{sid}/runs", params={"limit": 1}, headers=A).json()["items"]
     assert run["status"] == "succeeded" and run["verdict"] == "GO"

@@ -70,6 +70,22 @@ def test_racing_workers_fire_each_slot_exactly_once(factory):
     assert runs[2][3]["launch_time_utc"].startswith("2026-06-01T11:00:20")
 
 
+def test_an_interval_schedules_slots_and_launches_are_whole_seconds(factory):
+    # Created at 11:00:00.963893 its slots carried the microseconds ("2026-12-24T11:31:17.963893Z")
+    # into slot_at, next_run_at and every run's launch time; a cron's slots are whole minutes.
+    row = _create(factory, now=T0 + timedelta(microseconds=963_893), interval_s=10, launch_offset_s=600)
+    assert store.aware(row.next_run_at) == T0
+    with factory() as s:
+        # A schedule stored with a fraction before slots were whole seconds loses it when it next fires.
+        s.get(ScheduleRow, row.id).next_run_at = T0 + timedelta(seconds=10, microseconds=963_893)
+        s.commit()
+        assert len(sch.fire_due(s, T0 + timedelta(seconds=25))) == 1
+        assert store.aware(s.get(ScheduleRow, row.id, populate_existing=True).next_run_at) == T0 + timedelta(seconds=30)
+    ((slot, _, _, plan),) = _runs(factory, row.id)
+    assert slot == T0 + timedelta(seconds=20) and slot.microsecond == 0
+    assert plan["launch_time_utc"] == "2026-06-01T11:10:20Z"
+
+
 def test_missed_slots_fire_once_for_the_latest_slot(factory):
     row = _create(factory, interval_s=10, launch_offset_s=3600)
     later = T0 + timedelta(seconds=95)  # nine slots missed while no worker ran
