@@ -814,13 +814,19 @@ def build_parser() -> argparse.ArgumentParser:
     cli_batches.add_ensemble_arguments(s)
     s.set_defaults(func=cmd_simulate)
     c = sub.add_parser("compare", help="simulate several plans and print their metrics side by side")
-    c.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    c.add_argument(
+        "scenarios", nargs="+", metavar="SCENARIO", help="bundled scenario names or paths to plan JSON files"
+    )
     c.add_argument("--no-thermal", action="store_true", help="gas and film at air temperature (isothermal)")
     c.add_argument("--thermal", action="store_true", help="thermal model on, whatever the plans say")
     c.set_defaults(func=cmd_compare)
     e = sub.add_parser("equilibrium", help="float altitude of the station-keeping system")
-    e.add_argument("scenario")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("scenario", help="bundled scenario name or path to a plan JSON file (with a zero-pressure balloon)")
+    e.add_argument(
+        "--json",
+        action="store_true",
+        help="print the result as one JSON object (float altitude, gas at launch and at float, full or not)",
+    )
     e.set_defaults(func=cmd_equilibrium)
     i = sub.add_parser(
         "inflate", help="what to fill each balloon to, for a float, ascent rate, time to float or burst target"
@@ -856,11 +862,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     i.set_defaults(func=cmd_inflate)
     so = sub.add_parser("sounding", help="read a radiosonde sounding and summarise it")
-    so.add_argument("file")
+    so.add_argument("file", help="the sounding file (UWyo text or HTML, IGRA2, SPC, CSV or JSON)")
     so.add_argument("--format", choices=FORMATS, help="the file's format (detected if omitted)")
     so.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     so.add_argument("--levels", action="store_true", help="with --json: include every level (SI)")
-    so.add_argument("--time", help="IGRA2 files: the sounding nearest this UTC time (default: the latest)")
+    so.add_argument(
+        "--time", help="IGRA2 files: the sounding with levels nearest this UTC time (default: the latest with levels)"
+    )
     so.set_defaults(func=cmd_sounding)
     cli_batches.add_study_parser(sub)
     sc = sub.add_parser("scenarios", help="list the bundled scenarios")

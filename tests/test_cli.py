@@ -478,3 +478,22 @@ def test_a_closed_stdout_ends_quietly_with_141():
     p.stdout.close()  # the reader is gone before anything is written (`| head` done early)
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141 and err == "", err
+
+
+def test_every_argument_of_every_command_has_help():
+    # equilibrium's scenario and --json (and sounding's file, compare's scenarios) showed no text in --help.
+    import argparse
+
+    from app.cli import build_parser
+
+    (commands,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    bare = [
+        f"{name} {action.option_strings or action.dest}"
+        for name, parser in commands.choices.items()
+        for action in parser._actions
+        if not action.help and not isinstance(action, argparse._HelpAction)
+    ]
+    assert bare == []
+    # The default is the file's latest sounding that has levels, as readers._igra2_pick picks it.
+    (time,) = [a for a in commands.choices["sounding"]._actions if a.dest == "time"]
+    assert "(default: the latest with levels)" in time.help

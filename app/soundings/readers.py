@@ -55,7 +55,8 @@ def read_sounding(
     source : str
         Name used in error messages (e.g. the file name).
     when : datetime, optional
-        IGRA2: the sounding nearest to this time (default: the latest).
+        IGRA2: the sounding with levels nearest to this time (default: the
+        latest with levels).
 
     Raises
     ------
