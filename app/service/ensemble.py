@@ -333,6 +333,13 @@ FAILURE_EXPLANATIONS = {
     "sounding_surface": "the launch lies below the sounding's lowest level (every member)",
     "sounding_top": "{share} of members climbed too far above the sounding's top",
     "sounding_wind_top": "{share} of members climbed too far above the sounding's highest wind",
+    "sounding_wind_gap": "{share} of members crossed too wide a stretch without a measured wind",
+    "ground_station_range_m": "{share} of members flew beyond the ground station's max_range_m before float "
+    "(a latex flight: before burst)",
+    "ground_station_elevation_deg": "{share} of members sank below the ground station's min_elevation_deg before "
+    "float (a latex flight: before burst)",
+    "design_altitude": "{share} of members floated farther than max_design_altitude_error_m from the design "
+    "altitude (or, latex, topped out short of it)",
 }
 
 

@@ -236,3 +236,18 @@ def test_a_likely_unit_mistake_is_named():
     with pytest.raises(PlanError) as exc:
         library.load_plan(TOTEX, stack__balloon__ascent_rate_m_s=1000.0)
     assert "feet per minute" in str(exc.value)
+
+
+def test_every_criterion_the_verdict_can_fail_has_a_crew_s_explanation():
+    # An ensemble's failure modes fell back to "failed design_altitude" for criteria
+    # added after the table was written.
+    import re
+    from pathlib import Path
+
+    import app.service.verdict as V
+
+    source = Path(V.__file__).read_text()
+    names = set(re.findall(r'"name": "([a-z_]+)"', source)) | set(re.findall(r'_row\(\s*"([a-z_]+)"', source))
+    names |= set(re.findall(r'check\(\s*"([a-z_]+)"', source))
+    assert {"releases_before_burst", "design_altitude", "sounding_wind_gap", "lifts_off"} <= names
+    assert names - set(E.FAILURE_EXPLANATIONS) == set()
