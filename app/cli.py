@@ -189,7 +189,7 @@ def _refuse_unused(args) -> None:
 
 def cmd_simulate(args) -> int:
     _refuse_unused(args)
-    if args.ensemble is None and args.progress is not None:
+    if args.ensemble is None and args.progress:  # --no-progress asks for nothing, and gets it
         raise PlanError("--progress", "draws an ensemble's progress: give --ensemble N too")
     check_targets({"--csv": args.csv})
     if args.ensemble is None and getattr(args, "whole_process", False):
@@ -722,7 +722,7 @@ def _job_outcome(client, job: dict, as_json: bool) -> int:
 def cmd_submit(args) -> int:
     client = _service_client(args, args.timeout_s if args.timeout_s is not None else (600.0 if args.wait else 60.0))
     _refuse_unused(args)
-    if args.progress is not None and not args.wait:
+    if args.progress and not args.wait:
         raise PlanError("--progress", "draws the progress while waiting: give --wait too")
     body = _submit_body(args)
     sounding_id = _sounding_id(args, client, body)

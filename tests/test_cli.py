@@ -298,7 +298,7 @@ def test_a_no_go_says_why_under_the_verdict(capsys, tmp_path):
         (("simulate", "weather-balloon-totex-1200", "--launch-time", ""), "--launch-time"),
         (("simulate", "weather-balloon-totex-1200", "--sounding", ""), "--sounding"),
         (("simulate", "weather-balloon-totex-1200", "--progress"), "--progress"),
-        (("submit", "weather-balloon-totex-1200", "--no-progress"), "--progress"),
+        (("submit", "weather-balloon-totex-1200", "--progress"), "--progress"),
         (("submit", "weather-balloon-totex-1200", "--spread", "wind_direction_sigma_deg=5"), "--spread"),
         (("submit", "weather-balloon-totex-1200", "--site", ""), "--site"),
         (("sounding", "any.txt", "--levels"), "--levels"),
@@ -497,3 +497,9 @@ def test_every_argument_of_every_command_has_help():
     # The default is the file's latest sounding that has levels, as readers._igra2_pick picks it.
     (time,) = [a for a in commands.choices["sounding"]._actions if a.dest == "time"]
     assert "(default: the latest with levels)" in time.help
+
+
+def test_no_progress_is_accepted_where_no_bar_would_be_drawn(capsys):
+    # Scripts that always pass --no-progress must keep working: it asks for nothing.
+    code, out, err = run(capsys, "simulate", "weather-balloon-totex-1200", "--no-thermal", "--no-progress")
+    assert code == 0 and "verdict: GO" in out, err

@@ -17,7 +17,7 @@ References
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import overload
 
 import numpy as np
@@ -454,9 +454,6 @@ class ProfileSource:
     wind_bottom_m : float
         Lowest level with a measured wind [m MSL]; ``inf`` when the profile
         has none, ``-inf`` when not recorded.
-    wind_gap_m : (float, float) or None
-        Lower and upper heights [m MSL] of the widest stretch between two
-        consecutive levels with a measured wind; None under two such levels.
     """
 
     station: str | None
@@ -467,7 +464,6 @@ class ProfileSource:
     top_m: float
     wind_top_m: float = float("inf")
     wind_bottom_m: float = float("-inf")
-    wind_gap_m: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -491,6 +487,9 @@ class Environment:
         Air temperature at the lowest measured level or the model's sea level.
     source : ProfileSource or None
         The radiosonde a measured profile came from (None: a model, or levels without provenance).
+    wind_levels_m : tuple of float or None
+        Heights [m MSL] of the levels the wind was given at, increasing (empty:
+        no wind was given, the air is calm); None when not recorded.
     """
 
     name: str
@@ -502,6 +501,24 @@ class Environment:
     wind_v_m_s: np.ndarray
     measured_top_m: float = float("inf")
     source: ProfileSource | None = None
+    wind_levels_m: tuple[float, ...] | None = None
+
+    def with_winds(
+        self, altitude_m: ArrayLike, wind_u_m_s: ArrayLike, wind_v_m_s: ArrayLike, wind_above_top: str = "hold"
+    ) -> Environment:
+        """This air with the wind of the levels given (u, v linear in height
+        between them, held or zeroed above the top, held below the lowest),
+        and their heights recorded; levels without a wind are left out by the
+        caller, so they are interpolated over, not flown as calm."""
+        z = np.asarray(altitude_m, dtype=float)
+        if len(z) == 0:
+            return replace(self, wind_levels_m=())
+        wind = WindProfile(z, np.asarray(wind_u_m_s, dtype=float), np.asarray(wind_v_m_s, dtype=float), wind_above_top)
+        u, v = wind.at(self.altitude_m)
+        if wind_above_top == "zero" and len(z) == 1:
+            u = np.where(self.altitude_m > z[0], 0.0, u)
+            v = np.where(self.altitude_m > z[0], 0.0, v)
+        return replace(self, wind_u_m_s=u, wind_v_m_s=v, wind_levels_m=tuple(np.unique(z).tolist()))
 
     @property
     def packed(self) -> np.ndarray:

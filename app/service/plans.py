@@ -4,6 +4,7 @@ CLI and the API share."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -52,25 +53,21 @@ def build_environment(plan: S.LaunchPlan) -> Environment:
     try:
         if atm.levels:
             lv = atm.levels
-            u = np.zeros(len(lv))
-            v = np.zeros(len(lv))
-            for i, level in enumerate(lv):
-                u[i], v[i] = _uv(level)
-            return Environment.from_levels(
-                _level_heights(lv),
-                [x.temperature_K for x in lv],
-                [x.pressure_Pa for x in lv],
-                u,
-                v,
-                atm.wind_above_top,
-                _dewpoints(lv),
+            z = _level_heights(lv)
+            air = Environment.from_levels(
+                z, [x.temperature_K for x in lv], [x.pressure_Pa for x in lv], dewpoint_K=_dewpoints(lv)
             )
+            # A level without a wind is interpolated over, as in a sounding, not flown as calm air.
+            windy = [i for i, x in enumerate(lv) if _has_wind(x)]
+            uv = np.array([_uv(lv[i]) for i in windy]).reshape(-1, 2)
+            return air.with_winds(z[windy], uv[:, 0], uv[:, 1], atm.wind_above_top)
         wind = None
         if atm.wind:
             levels = sorted(atm.wind, key=lambda w: w.altitude_m)
             uv = np.array([_uv(w) for w in levels])
             wind = WindProfile(np.array([w.altitude_m for w in levels]), uv[:, 0], uv[:, 1], atm.wind_above_top)
-        return Environment.standard(atm.model, wind)
+        env = Environment.standard(atm.model, wind)
+        return dataclasses.replace(env, wind_levels_m=tuple(sorted(w.altitude_m for w in atm.wind)))
     except ValueError as exc:
         raise PlanError("atmosphere.levels" if atm.levels else "atmosphere", str(exc)) from exc
 
@@ -117,6 +114,10 @@ def _level_heights(levels) -> np.ndarray:
             )
             z[i] = heights_from_pressure([p.pressure_Pa for p in pair], tv, z[i - 1])[1]
     return z
+
+
+def _has_wind(level) -> bool:
+    return (level.u_m_s is not None and level.v_m_s is not None) or level.speed_m_s is not None
 
 
 def _uv(level) -> tuple[float, float]:
@@ -405,7 +406,7 @@ def run_plan(
     all_warnings = (
         *warnings,
         *([] if environment is not None else _plan_wind_warnings(plan)),
-        *([] if environment is not None else _plan_wind_top_warnings(plan, result)),
+        *([] if environment is not None else _plan_wind_top_warnings(plan, env, result)),
         *result.warnings,
         *fm.warnings,
         *_ascent_rate_warnings(plan, metrics),
@@ -415,21 +416,15 @@ def run_plan(
     return Prediction(plan, system, result, metrics, all_warnings, verdict)
 
 
-def _plan_wind_top_warnings(plan: S.LaunchPlan, result) -> list[str]:
+def _plan_wind_top_warnings(plan: S.LaunchPlan, env: Environment, result) -> list[str]:
     """A plan whose winds end far below where the flight climbs flies the rest
     on its highest wind (or none): the sounding reader's warning, for a plan."""
-    atmosphere = plan.atmosphere
-    heights = [
-        lv.altitude_m
-        for lv in (atmosphere.levels or atmosphere.wind)
-        if lv.altitude_m is not None and (lv.speed_m_s is not None or lv.u_m_s is not None)
-    ]
-    if not heights:
+    if not env.wind_levels_m:  # none: the no-winds warning says so
         return []
-    top_wind, flown = max(heights), max(float(np.max(b.altitude_m)) for b in result.bodies)
+    top_wind, flown = env.wind_levels_m[-1], max(float(np.max(b.altitude_m)) for b in result.bodies)
     if flown - top_wind <= GAP_WARN_M:
         return []
-    held = "its highest wind" if atmosphere.wind_above_top == "hold" else "no wind"
+    held = "its highest wind" if plan.atmosphere.wind_above_top == "hold" else "no wind"
     return [
         f"plan: its winds end at {top_wind:.0f} m, {flown - top_wind:.0f} m below the flight's top ({flown:.0f} m): "
         f"above them it flies on {held}"
@@ -463,6 +458,8 @@ def _hold_end_warnings(result, metrics: dict) -> list[str]:
     body = result.body("payload")
     if body is None or body.end_reason != "end" or metrics.get("sunset_time_s") is not None:
         return []
+    if not metrics.get("holds_float"):  # holds_float's failure says what happened
+        return []
     return [
         f"payload: still floating when options.float_hold_s ends, {body.time_s[-1] / 3600.0:.1f} h after launch and "
         "before any sunset: its night and its landing are not judged; follow it through the night with a longer "
@@ -480,9 +477,15 @@ def _plan_wind_warnings(plan: S.LaunchPlan) -> list[str]:
         elif level.u_m_s is not None and level.v_m_s is not None:
             winds.append((level.altitude_m, math.hypot(level.u_m_s, level.v_m_s)))
     if not winds:
+        where = (
+            "the levels' own winds (speed_m_s and direction_deg, or u_m_s and v_m_s; atmosphere.wind is not read "
+            "beside levels)"
+            if atmosphere.levels
+            else "atmosphere.wind"
+        )
         return [
             "plan: no winds: the flight drifts with none and lands where it was launched; give the day's winds "
-            "(a sounding, or atmosphere.wind) for a landing point"
+            f"(a sounding, or {where}) for a landing point"
         ]
     strong = [(z, w) for z, w in winds if w > WIND_WARN_M_S]
     if not strong:

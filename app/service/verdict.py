@@ -87,9 +87,11 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
             )
         rows.append(row)
     if plan.design_altitude_m is not None and c.max_design_altitude_error_m is not None and lifted_off:
-        rows.append(_design_row(metrics, plan.design_altitude_m, c.max_design_altitude_error_m, floats))
+        # A float that did not hold has only its apex for an altitude: holds_float says so.
+        if not floats or metrics.get("holds_float"):
+            rows.append(_design_row(metrics, plan.design_altitude_m, c.max_design_altitude_error_m, floats))
     if plan.release is not None and lifted_off:
-        rows.append(_release_row(metrics))
+        rows.append(_release_row(metrics, result))
     if c.require_float and floats:
         # A zero-pressure system that never reached float (a tow balloon that
         # burst before release, a stack that came down) fails this too.
@@ -116,9 +118,9 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
             sink = _final_sink_rate(result) if ended and drop is not None and drop > 0.0 else None
             if ended and drop is not None and (drop > NIGHT_LOSS_WARN_M or sink is not None):
                 why = (
-                    "with no night in the run: it is coming down (a leak?)"
+                    "with no night in the run: it is coming down (a leak, or the sun getting low?)"
                     if metrics.get("sunset_time_s") is None
-                    else "in a run that does not model the night: it is coming down (a leak?)"
+                    else "in a run that does not model the night: it is coming down (a leak, or the sun getting low?)"
                     if metrics.get("landed_at_night") is None
                     else "after its nights: it is coming down (a leak?)"
                 )
@@ -166,7 +168,8 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
             # A flight planned to end early in the night passes if its float still held
             # when it ended; one already sinking may yet come down in the dark.
             loss = metrics.get("last_night_loss_m")  # the night the run stopped in, not the lowest
-            holding = whole or (loss is not None and loss <= NIGHT_LOSS_WARN_M)
+            sinking = None if whole or result is None else _final_sink_rate(result)
+            holding = whole or (loss is not None and loss <= NIGHT_LOSS_WARN_M and sinking is None)
             rows.append(
                 {
                     "name": "survives_the_night",
@@ -181,8 +184,7 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
                         f"the simulation stops in the dark with the float within {NIGHT_LOSS_WARN_M:.0f} m of its "
                         "altitude at sunset: the rest of the night is not checked"
                         if holding
-                        else ("" if loss is None else f"the float has sunk {loss:.0f} m since sunset, and ")
-                        + _PART_NIGHT
+                        else _night_so_far(loss, sinking) + _PART_NIGHT
                     ),
                 }
             )
@@ -211,7 +213,7 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
         rows.extend(_ground_station(result, metrics, c.ground_station))
     if c.max_launch_wind_m_s is not None and environment is not None:
         site_m = plan.launch_site.elevation_m
-        lowest = _lowest_wind_m(plan, environment)
+        lowest = _lowest_wind_m(environment)
         if lowest > site_m + LAUNCH_WIND_REACH_M:
             # Below its lowest wind the air holds that wind: a guess, not the site's wind.
             speed, why = (
@@ -246,6 +248,16 @@ def evaluate(metrics: dict, plan, lifted_off: bool = True, result=None, environm
     return {"verdict": verdict, "criteria": rows, "failed": [r["name"] for r in rows if not r["ok"]]}
 
 
+def _night_so_far(loss: float | None, sinking: tuple[float, float] | None) -> str:
+    """What the part of the night the run saw says, as the start of a sentence."""
+    said = [] if loss is None else [f"the float has sunk {loss:.0f} m since sunset"]
+    if sinking is not None:
+        said.append(
+            f"{'' if said else 'the float is '}sinking at {sinking[0]:.2f} m/s over its last {sinking[1] / 60.0:.0f} min"
+        )
+    return ", ".join(said) + (", and " if said else "")
+
+
 def _final_sink_rate(result) -> tuple[float, float] | None:
     """(mean sink rate [m/s], over how long [s]) of the floating body over the
     last FLOAT_WINDOW_S of the run after its float apex, when it sinks faster
@@ -266,56 +278,59 @@ def _final_sink_rate(result) -> tuple[float, float] | None:
 def _design_row(metrics: dict, design_m: float, limit_m: float, floats: bool) -> dict:
     """A float within ``limit_m`` of the design altitude, above or below; a
     latex flight's highest altitude no more than ``limit_m`` short of it."""
+    against = f"the plan's design_altitude_m ({design_m:.0f} m)"
     if floats:
         got = metrics.get("float_altitude_m")
         err = None if got is None else abs(got - design_m)
         detail = (
-            "the flight never reached float"
+            f"its float altitude is not known, against {against}"
             if got is None
             else f"floats at {got:.0f} m, {abs(got - design_m):.0f} m {'above' if got > design_m else 'below'} "
-            f"the plan's design_altitude_m ({design_m:.0f} m)"
+            + against
         )
     else:
         got = metrics.get("max_altitude_m")
         err = None if got is None else max(0.0, design_m - got)
-        detail = f"climbs to {got:.0f} m against the plan's design_altitude_m ({design_m:.0f} m)"
+        detail = ("its top is not known" if got is None else f"climbs to {got:.0f} m") + f" against {against}"
     return _row("design_altitude", err, limit_m, "m", detail)
 
 
-def _release_row(metrics: dict) -> dict:
+def _release_row(metrics: dict, result) -> dict:
     """The release must cut the tow balloon loose before it bursts: a tow that
     bursts first leaves its shreds, parachute and line hanging over the
-    balance balloon until the release fires, if it ever does. The margin is
-    the time from the release to the burst [s]."""
+    balance balloon until the release fires, if it ever does. The value is
+    the time from the release to the burst [s], positive when the release
+    came first (None when either did not happen)."""
     burst, release = metrics.get("burst_time_s"), metrics.get("release_time_s")
-    at = f" at {metrics['release_altitude_m']:.0f} m" if release is not None else ""
+    z_burst, z_release = metrics.get("burst_altitude_m"), metrics.get("release_altitude_m")
+    at = "" if z_release is None else f" at {z_release:.0f} m"
+    burst_at = "" if z_burst is None else f" at {z_burst:.0f} m"
     if release is None:
-        ok, detail = (
-            False,
+        stopped = result is not None and any(b.end_reason == "time_limit" for b in result.bodies)
+        ok = False
+        detail = (
             "the release never fired"
-            + (
-                f"; the tow balloon burst at {metrics['burst_altitude_m']:.0f} m, {burst:.0f} s after launch"
-                if burst is not None
-                else ""
-            ),
+            + (" before the simulation stopped (options.max_duration_s)" if stopped else "")
+            + ("" if burst is None else f"; the tow balloon burst{burst_at}, {burst:.0f} s after launch")
         )
     elif burst is not None and burst < release:
         ok = False
         detail = (
-            f"the tow balloon burst at {metrics['burst_altitude_m']:.0f} m, {burst:.0f} s after launch, "
-            f"{release - burst:.0f} s before the release fired{at}: its remains hung over the balance balloon "
-            "until then; fill the tow for a slower climb, or release lower"
+            f"the tow balloon burst{burst_at}, {burst:.0f} s after launch, {release - burst:.0f} s before the "
+            f"release fired{at}: its remains hung over the balance balloon until then; fill the tow for a slower "
+            "climb, or release lower"
         )
     else:
         ok = True
         detail = f"the release fired{at}, {release:.0f} s after launch, " + (
             "before the tow balloon burst" if burst is not None else "and the tow balloon had not burst by the end"
         )
+    gap = None if release is None or burst is None else burst - release
     return {
         "name": "releases_before_burst",
-        "value": ok,
-        "threshold": True,
-        "margin": None if release is None or burst is None else burst - release,
+        "value": gap,
+        "threshold": 0.0,
+        "margin": gap,
         "unit": "s",
         "ok": ok,
         "detail": detail,
@@ -404,18 +419,19 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
                     f"{src.bottom_m:.0f} m (air below it is extrapolated)",
                 )
             )
-    gap = None if src is None else src.wind_gap_m
-    if c.max_wind_gap_m is not None and gap is not None and gap[1] - gap[0] > c.max_wind_gap_m:
-        flown = _flight_top_m(metrics, result)
-        crossed = None if flown is None else max(0.0, min(flown, gap[1]) - gap[0])
+    measured = src is not None or bool(plan.atmosphere.levels)  # a plan's wind list is warned of, not judged
+    flown = _flight_top_m(metrics, result)
+    levels = environment.wind_levels_m if measured else None
+    gap = None if levels is None or flown is None else _widest_wind_gap(levels, site.elevation_m, flown)
+    if c.max_wind_gap_m is not None and gap is not None and gap[2] > c.max_wind_gap_m:
         rows.append(
             _row(
                 "sounding_wind_gap",
-                crossed,
+                gap[2],
                 c.max_wind_gap_m,
                 "m",
-                f"the sounding has no wind between {gap[0]:.0f} m and {gap[1]:.0f} m: how much of that stretch the "
-                "flight crosses on wind interpolated between them",
+                f"{'the sounding gives' if src is not None else 'the plan levels give'} no wind between {gap[0]:.0f} m and "
+                f"{gap[1]:.0f} m: how much of that stretch the flight crosses on wind interpolated between them",
             )
         )
     if c.max_extrapolation_m is not None and math.isfinite(environment.measured_top_m):
@@ -431,7 +447,12 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
                 "on standard lapse rates",
             )
         )
-        wind_top = src.wind_top_m if src is not None else _plan_levels_wind_top_m(plan)
+        if src is not None:
+            wind_top = src.wind_top_m
+        elif plan.atmosphere.levels and environment.wind_levels_m is not None:
+            wind_top = environment.wind_levels_m[-1] if environment.wind_levels_m else -math.inf
+        else:
+            wind_top = math.inf
         # A sounding's winds end a few hundred metres below its top as a rule; the
         # row is for winds that stop far below it (a sonde that lost its wind) or are absent.
         if environment.measured_top_m - wind_top > c.max_extrapolation_m:
@@ -448,26 +469,23 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
                     ("the sounding gives" if src is not None else "the plan's levels give") + " no wind: the flight "
                     "drifts on calm air"
                     if wind_top == -math.inf
-                    else f"how far the flight climbs above the sounding's highest wind ({wind_top:.0f} m), "
+                    else f"how far the flight climbs above {'the sounding' if src is not None else 'the plan levels'}'s "
+                    f"highest wind ({wind_top:.0f} m), "
                     f"where its wind is {'held' if plan.atmosphere.wind_above_top == 'hold' else 'zero'}",
                 )
             )
     return rows
 
 
-def _plan_levels_wind_top_m(plan) -> float:
-    """The highest of the plan's own levels with a wind [m MSL], judged as a
-    sounding's (``-inf``: its levels give none); ``inf`` for a plan without
-    levels (its wind list is warned of, not judged)."""
-    levels = plan.atmosphere.levels
-    if not levels:
-        return math.inf
-    windy = [
-        lv.altitude_m
-        for lv in levels
-        if lv.altitude_m is not None and (lv.speed_m_s is not None or lv.u_m_s is not None)
-    ]
-    return max(windy) if windy else -math.inf
+def _widest_wind_gap(levels_m: tuple[float, ...], low_m: float, high_m: float) -> tuple[float, float, float] | None:
+    """(lower, upper, length flown) of the stretch between consecutive wind
+    levels of which the flight, from ``low_m`` to ``high_m``, crosses the most."""
+    best = None
+    for a, b in zip(levels_m, levels_m[1:], strict=False):
+        crossed = min(b, high_m) - max(a, low_m)
+        if crossed > 0.0 and (best is None or crossed > best[2]):
+            best = (a, b, crossed)
+    return best
 
 
 def _flight_top_m(metrics: dict, result) -> float | None:
@@ -543,23 +561,16 @@ _LANDING_UNKNOWN = {
 LAUNCH_WIND_REACH_M = 300.0
 
 
-def _lowest_wind_m(plan, environment: Environment) -> float:
+def _lowest_wind_m(environment: Environment) -> float:
     """The lowest height with a given wind in the air flown [m MSL]: a
     sounding's lowest measured wind, or the plan's lowest wind level; ``inf``
     when the air gives no wind at all (it flies calm air, which nobody said)."""
+    if environment.wind_levels_m is not None:
+        return environment.wind_levels_m[0] if environment.wind_levels_m else math.inf
     src = environment.source
     if src is not None:
         return src.wind_bottom_m
-    atm = plan.atmosphere
-    if atm.levels:
-        windy = [lv for lv in atm.levels if lv.speed_m_s is not None or lv.u_m_s is not None]
-        if not windy:
-            return math.inf
-        # in increasing altitude; one placed from its pressure alone has no height to compare
-        return math.inf if windy[0].altitude_m is None else windy[0].altitude_m
-    if atm.wind:
-        return min(w.altitude_m for w in atm.wind)
-    return math.inf
+    return -math.inf  # not recorded (an Environment built by hand): its own wind is read at the site
 
 
 def _landing_speed(result, limit_m_s: float) -> dict:
@@ -666,7 +677,7 @@ def _still_aloft(row: dict, result) -> None:
         return
     said = f"{row['detail']}; " if row.get("detail") else ""
     row["detail"] = (
-        said + f"only landings within the simulation are checked: {', '.join(aloft)}, still floating "
+        said + f"only landings within the simulation are checked: {', '.join(aloft)}, still aloft "
         "when options.float_hold_s ends, lands where and when the flight is ended, which is not predicted"
     )
     if row["value"] is None or isinstance(row["value"], str):  # a number (a landing speed) stays one

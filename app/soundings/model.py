@@ -21,7 +21,6 @@ from app.errors import SoundingError
 from app.physics.atmosphere import (
     Environment,
     ProfileSource,
-    WindProfile,
     heights_from_pressure,
     level_virtual_temperatures,
     wind_components,
@@ -129,20 +128,11 @@ class Sounding:
             float(np.max(z[thermo])),
             float(np.max(z[windy])) if np.any(windy) else -math.inf,
             float(np.min(z[windy])) if np.any(windy) else math.inf,
-            _widest_gap(z[windy]),
         )
         air = dataclasses.replace(
             Environment.from_levels(z[thermo], t[thermo], p[thermo], dewpoint_K=self.dewpoint_K[thermo]), source=source
         )
-        if not np.any(windy):
-            return air
-        wind = WindProfile(z[windy], self.wind_u_m_s[windy], self.wind_v_m_s[windy], wind_above_top)
-        u, v = wind.at(air.altitude_m)
-        if wind_above_top == "zero" and np.count_nonzero(windy) == 1:
-            top = z[windy][0]
-            u = np.where(air.altitude_m > top, 0.0, u)
-            v = np.where(air.altitude_m > top, 0.0, v)
-        return dataclasses.replace(air, wind_u_m_s=u, wind_v_m_s=v)
+        return air.with_winds(z[windy], self.wind_u_m_s[windy], self.wind_v_m_s[windy], wind_above_top)
 
 
 #: The longest station identifier stored (WMO ids are 5 digits, ICAO 4 letters, names longer) [characters].
@@ -418,12 +408,3 @@ def _merge(i, into, arrays, warnings, line):
             filled = True
     if not filled:
         warnings.append(f"line {line[i]}: duplicate of line {line[into]}; dropped")
-
-
-def _widest_gap(heights_m: np.ndarray) -> tuple[float, float] | None:
-    """(lower, upper) of the widest stretch between consecutive heights [m]."""
-    z = np.unique(heights_m)
-    if len(z) < 2:
-        return None
-    k = int(np.argmax(np.diff(z)))
-    return float(z[k]), float(z[k + 1])

@@ -155,6 +155,14 @@ def test_a_sounding_without_winds_through_the_jet_is_no_go_on_its_wind_gap():
     # Off when the criterion is null.
     off = library.predict(TOTEX, sounding=blanked(3000.0, 25_000.0), criteria__max_wind_gap_m=None, **here)
     assert "sounding_wind_gap" not in {r["name"] for r in off.verdict["criteria"]}
+    # Judged on what the flight crosses: a wider gap above a 26.8 km float hid the
+    # 6.7 km one through the jet, which was then a GO.
+    two = blanked(9000.0, 15_500.0)
+    above = (two.height_m > 25_500.0) & (two.height_m < 33_400.0)
+    two = dataclasses.replace(two, **{k: np.where(above, np.nan, getattr(two, k)) for k in WIND_COLUMNS})
+    exp2 = library.predict("paper-exp2-single", sounding=two, **here)
+    row = {r["name"]: r for r in exp2.verdict["criteria"]}["sounding_wind_gap"]
+    assert not row["ok"] and 6000.0 < row["value"] < 7000.0 and "no wind between 89" in row["detail"], row
 
 
 def test_an_ensemble_verdict_follows_p_go():

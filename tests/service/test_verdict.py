@@ -3,6 +3,7 @@
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 from app import scenarios
@@ -540,3 +541,78 @@ def test_plan_levels_without_winds_are_judged_as_a_sounding_s():
     pred = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
     row = {r["name"]: r for r in pred.verdict["criteria"]}["sounding_wind_top"]
     assert pred.verdict["failed"] == ["sounding_wind_top"] and "the plan's levels give no wind" in row["detail"]
+
+
+def _pressure_levels(wind_at=None):
+    """Plan levels placed by pressure, a height on the first only; a 10 m/s west wind
+    on every level, or on the levels ``wind_at`` lists."""
+    rows = [(101_325, 288.15), (85_000, 278.0), (70_000, 268.7), (50_000, 252.0), (30_000, 229.0), (20_000, 216.65)]
+    rows += [(10_000, 216.65), (5000, 220.0), (3000, 224.0), (2000, 227.0), (1000, 237.0), (700, 242.0), (500, 248.0)]
+    out = []
+    for i, (p, t) in enumerate(rows):
+        level = {"pressure_Pa": p, "temperature_K": t, **({"altitude_m": 0.0} if i == 0 else {})}
+        if wind_at is None or i in wind_at:
+            level.update(speed_m_s=10.0, direction_deg=270.0)
+        out.append(level)
+    return out
+
+
+def test_plan_levels_placed_by_pressure_keep_their_winds_in_the_verdict():
+    # Levels with a height on the first only: every wind was dropped from the checks,
+    # so sounding_wind_top failed by 33 km and launch_wind read "no wind at all".
+    d = json.loads(_plan(max_launch_wind_m_s=12.0, require_landing_on_land=False).model_dump_json())
+    d["atmosphere"] = {"levels": _pressure_levels()}
+    pred = plans.run_plan(parse_plan(json.dumps(d)), thermal=False)
+    assert pred.verdict["verdict"] == "GO", pred.verdict["failed"]
+    assert not any("its winds end at" in w for w in pred.warnings), pred.warnings
+    # Winds on the lowest and highest levels only: the levels between were flown as
+    # calm air (0 m/s), and no criterion looked. They are now interpolated over, and
+    # the 30 km between the two winds fails sounding_wind_gap.
+    d["atmosphere"] = {"levels": _pressure_levels(wind_at=(0, 12))}
+    plan = parse_plan(json.dumps(d))
+    env = plans.build_environment(plan)
+    assert env.wind_u_m_s[np.searchsorted(env.altitude_m, 15_000.0)] == pytest.approx(10.0)
+    pred = plans.run_plan(plan, thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["sounding_wind_gap"]
+    assert (
+        pred.verdict["failed"] == ["sounding_wind_gap"] and "the plan levels give no wind between 0 m" in row["detail"]
+    )
+
+
+def test_a_float_sinking_fast_when_the_run_stops_in_the_dark_is_not_passed():
+    # nasa-zpb-sunset followed to 5.85 h: 3.2 km under its float and sinking at 0.72 m/s,
+    # only 0.94 km of it since sunset: GO, where stopping at 5.0 h (1.5 km down, before
+    # sunset) was a NO-GO on stays_aloft.
+    pred = plans.run_plan(library_plan("nasa-zpb-sunset", float_hold_s=15_143.0))
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["survives_the_night"]
+    assert pred.verdict["failed"] == ["survives_the_night"] and row["value"] is None
+    assert "since sunset, sinking at 0.7" in row["detail"] and "before the next sunrise" in row["detail"]
+
+
+def test_the_release_row_gives_the_time_from_release_to_burst_in_seconds():
+    pred = plans.run_plan(scenarios.load_plan("paper-exp1-dual"), thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["releases_before_burst"]
+    m = pred.metrics
+    assert row["unit"] == "s" and row["threshold"] == 0.0 and row["ok"]
+    assert row["value"] == row["margin"] == pytest.approx(m["burst_time_s"] - m["release_time_s"])
+    # A run the time limit stops before the release says so.
+    pred = plans.run_plan(library_plan("paper-exp1-dual", max_duration_s=3000.0), thermal=False)
+    row = {r["name"]: r for r in pred.verdict["criteria"]}["releases_before_burst"]
+    assert row["value"] is None and not row["ok"]
+    assert row["detail"] == "the release never fired before the simulation stopped (options.max_duration_s)"
+
+
+def test_a_float_that_did_not_hold_is_not_called_floating():
+    # The isothermal NASA balloon sinks 10 km under its apex: no "still floating"
+    # warning, no design_altitude row on its apex.
+    pred = plans.run_plan(scenarios.load_plan("nasa-reference-zpb"), thermal=False)
+    rows = {r["name"]: r for r in pred.verdict["criteria"]}
+    assert pred.verdict["failed"] == ["holds_float"] and "design_altitude" not in rows
+    assert not any("still floating" in w for w in pred.warnings)
+    assert "still aloft when options.float_hold_s ends" in rows["lands_on_land"]["detail"]
+
+
+def library_plan(name, **options):
+    d = json.loads(scenarios.load_plan(name).model_dump_json())
+    d["options"].update(options)
+    return parse_plan(json.dumps(d))
