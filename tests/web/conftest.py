@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import shutil
 import socket
+import sqlite3
 import subprocess
 import sys
 import time
@@ -83,14 +84,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="session")
-def service(tmp_path_factory):
-    """A running service with keys (``KEY``): its base URL and the database URL."""
-    from app.store.migrate import upgrade
-
-    folder = tmp_path_factory.mktemp("service")
-    url = f"sqlite:///{folder}/web.db"
-    upgrade(url)
+def _start(folder: Path, url: str, worker: bool) -> tuple[str, list[subprocess.Popen]]:
+    """The API (and a worker) on the database: the base URL and the processes."""
     port = _free_port()
     env = {**os.environ, "STRATOPLAN_DATABASE_URL": url, "STRATOPLAN_API_KEYS": f"crew:{KEY}"}
     api = subprocess.Popen(
@@ -99,12 +94,16 @@ def service(tmp_path_factory):
         stdout=open(folder / "api.log", "w"),
         stderr=subprocess.STDOUT,
     )
-    worker = subprocess.Popen(
-        [sys.executable, "-m", "app.worker", "--poll-s", "0.1"],
-        env=env,
-        stdout=open(folder / "worker.log", "w"),
-        stderr=subprocess.STDOUT,
-    )
+    processes = [api]
+    if worker:
+        processes.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "app.worker", "--poll-s", "0.1"],
+                env=env,
+                stdout=open(folder / "worker.log", "w"),
+                stderr=subprocess.STDOUT,
+            )
+        )
     base = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 60
     while True:
@@ -113,21 +112,55 @@ def service(tmp_path_factory):
             break
         except OSError:
             if time.monotonic() > deadline or api.poll() is not None:
-                api.kill()
-                worker.kill()
+                _stop(processes)
                 raise RuntimeError("the API did not start: " + (folder / "api.log").read_text()[-2000:]) from None
             time.sleep(0.2)
-    yield base, url
-    for p in (api, worker):
+    return base, processes
+
+
+def _stop(processes: list[subprocess.Popen]) -> None:
+    for p in processes:
         p.terminate()
-    for p in (api, worker):
+    for p in processes:
         try:
             p.wait(20)
         except subprocess.TimeoutExpired:
             p.kill()
 
 
-def call(base: str, path: str, body: dict | None = None) -> dict:
+@pytest.fixture(scope="session")
+def service(tmp_path_factory):
+    """A running service with keys (``KEY``): its base URL and the database URL."""
+    from app.store.migrate import upgrade
+
+    folder = tmp_path_factory.mktemp("service")
+    url = f"sqlite:///{folder}/web.db"
+    upgrade(url)
+    base, processes = _start(folder, url, worker=True)
+    yield base, url
+    _stop(processes)
+
+
+@pytest.fixture(scope="session")
+def idle_service(service, tmp_path_factory):
+    """A service with no worker: jobs stay queued and /health says so. Its
+    database is a copy of ``service``'s once a GO flight finished there, its
+    workers forgotten: (base URL, the GO simulation)."""
+    go = finished(service[0], {"scenario": "weather-balloon-totex-1200", "thermal": False})
+    assert go["verdict"]["verdict"] == "GO", go.get("verdict")
+    folder = tmp_path_factory.mktemp("idle")
+    source, copy = sqlite3.connect(service[1].removeprefix("sqlite:///")), sqlite3.connect(folder / "idle.db")
+    with copy:
+        source.backup(copy)
+        copy.execute("DELETE FROM workers")
+    source.close()
+    copy.close()
+    base, processes = _start(folder, f"sqlite:///{folder}/idle.db", worker=False)
+    yield base, go
+    _stop(processes)
+
+
+def call(base: str, path: str, body: dict | None = None, method: str | None = None) -> dict:
     """A /v1 call with the service's key."""
     import json
 
@@ -135,7 +168,7 @@ def call(base: str, path: str, body: dict | None = None) -> dict:
         base + path,
         data=None if body is None else json.dumps(body).encode(),
         headers={"X-API-Key": KEY, "Content-Type": "application/json"},
-        method="GET" if body is None else "POST",
+        method=method or ("GET" if body is None else "POST"),
     )
     with urllib.request.urlopen(request, timeout=30) as r:
         return json.loads(r.read())
@@ -152,3 +185,37 @@ def finished(base: str, body: dict, timeout_s: float = 120) -> dict:
         if time.monotonic() > deadline:
             raise TimeoutError(f"simulation {job['id']} still {sim['status']}")
         time.sleep(0.2)
+
+
+WAIT_S = 60
+
+
+def wait_css(driver, css: str, count: int = 1, timeout_s: float = WAIT_S):
+    """The elements matching ``css`` once there are ``count`` of them."""
+    from selenium.webdriver.common.by import By
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        found = driver.find_elements(By.CSS_SELECTOR, css)
+        if len(found) >= count:
+            return found
+        if time.monotonic() > deadline:
+            raise AssertionError(
+                f"{css!r}: {len(found)} of {count} after {timeout_s} s; log: {driver.get_log('browser')}"
+            )
+        time.sleep(0.2)
+
+
+def open_page(driver, base: str, query: str = ""):
+    """The launch page with the key stored, ready (its menus loaded, ``query`` routed)."""
+    driver.get(base + "/")
+    driver.execute_script("localStorage.setItem('stratoplan-api-key', arguments[0])", KEY)
+    driver.get(base + "/" + query)
+    wait_css(driver, "body[data-ready=true]")
+
+
+def phone(driver) -> None:
+    """A phone's viewport (a desktop window is at least 500 px wide)."""
+    driver.execute_cdp_cmd(
+        "Emulation.setDeviceMetricsOverride", {"width": 390, "height": 844, "deviceScaleFactor": 1, "mobile": True}
+    )

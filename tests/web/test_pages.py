@@ -5,29 +5,13 @@ page showing a finished prediction on its map (issue 16)."""
 from __future__ import annotations
 
 import io
-import time
 
 import numpy as np
 import pytest
 
-from tests.web.conftest import KEY, finished
-
-WAIT_S = 60
-
-
-def _wait(driver, css: str, count: int = 1, timeout_s: float = WAIT_S):
-    from selenium.webdriver.common.by import By
-
-    deadline = time.monotonic() + timeout_s
-    while True:
-        found = driver.find_elements(By.CSS_SELECTOR, css)
-        if len(found) >= count:
-            return found
-        if time.monotonic() > deadline:
-            raise AssertionError(
-                f"{css!r}: {len(found)} of {count} after {timeout_s} s; log: {driver.get_log('browser')}"
-            )
-        time.sleep(0.2)
+from tests.web.conftest import KEY, finished, phone
+from tests.web.conftest import open_page as _open_page
+from tests.web.conftest import wait_css as _wait
 
 
 def _other_hosts(driver, base: str) -> list[str]:
@@ -98,13 +82,6 @@ def test_redoc_renders_offline(service, chromium_driver_factory):
     assert sections and "simulations" in driver.page_source
     assert len(_wait(driver, "[data-section-id^='tag/'][data-section-id*='operation/']", count=15)) >= 15
     assert _other_hosts(driver, base) == []
-
-
-def _open_page(driver, base: str, query: str = ""):
-    driver.get(base + "/")
-    driver.execute_script("localStorage.setItem('stratoplan-api-key', arguments[0])", KEY)
-    driver.get(base + "/" + query)
-    _wait(driver, "body[data-ready=true]")
 
 
 def test_the_launch_page_shows_a_finished_flight_on_its_map(service, flights, chromium_driver_factory, tmp_path):
@@ -217,10 +194,7 @@ def test_a_float_in_calm_air_draws_on_a_phone(service, chromium_driver_factory, 
     base, _ = service
     job = finished(base, {"scenario": "nasa-reference-zpb", "thermal": False})
     driver = chromium_driver_factory()
-    # A phone's viewport (a desktop window is at least 500 px wide).
-    driver.execute_cdp_cmd(
-        "Emulation.setDeviceMetricsOverride", {"width": 390, "height": 844, "deviceScaleFactor": 1, "mobile": True}
-    )
+    phone(driver)
     _open_page(driver, base)
     driver.get_log("browser")  # the first load, before the key is stored, is refused (401)
     _open_page(driver, base, f"?simulation={job['id']}")

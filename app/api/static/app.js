@@ -6,7 +6,18 @@ const $ = (id) => document.getElementById(id);
 const BODY_COLOURS = ["#2656c9", "#d9480f", "#2b8a3e", "#862e9c", "#e67700", "#0b7285"];
 const EVENT_COLOURS = { launch: "#222", release: "#862e9c", float_apex: "#2b8a3e", burst: "#c62828", parachute_open: "#e67700", landing: "#000" };
 const LANDING_SIDES = ["right", "bottom", "top", "left"];
-const state = { config: { keys_required: false }, map: null, layers: null, polling: null };
+const LIVE = ["queued", "running"];
+const state = {
+  config: { keys_required: false }, map: null, layers: null, polling: null,
+  openId: null, // the simulation the result pane is about
+  job: null, // its last state
+  token: 0, // each open() takes one; an answer for an older one is dropped
+  live: false, // the open simulation is queued or running: Predict waits
+  submitting: false,
+  retry: null, // { body, key }: a Predict that got no answer is sent again with its Idempotency-Key
+  submitted: new Set(), // ids this page submitted: their failures are said beside the form
+  healthAt: 0,
+};
 
 // ---------------------------------------------------------------- the API
 
@@ -139,25 +150,62 @@ function requestBody() {
 
 async function submit(event) {
   event.preventDefault();
+  if (state.submitting || state.live) return; // one job at a time (Enter in a field submits too)
   showError("");
   let body;
   try { body = requestBody(); } catch (error) { showError(error.message); return; }
-  $("submit").disabled = true;
+  const text = JSON.stringify(body);
+  // The same request again after no answer (the network dropped it) takes the same
+  // key, so a job the service did queue is not queued twice.
+  const key = state.retry && state.retry.body === text ? state.retry.key : newKey();
+  state.retry = { body: text, key };
+  state.submitting = true;
+  updateButtons();
   try {
     const response = await api("/v1/simulations", {
       method: "POST",
-      headers: { "Content-Type": "application/json", "Idempotency-Key": newKey() },
-      body: JSON.stringify(body),
+      headers: { "Content-Type": "application/json", "Idempotency-Key": key },
+      body: text,
     });
     const job = await response.json();
+    state.retry = null;
+    state.submitted.add(job.id);
     history.pushState(null, "", "?simulation=" + job.id);
+    state.submitting = false;
     await open(job.id);
     loadRecent();
   } catch (error) {
+    if (error.status) state.retry = null; // the service answered: nothing was queued
     showError(error.message);
   } finally {
-    $("submit").disabled = false;
+    state.submitting = false;
+    updateButtons();
   }
+}
+
+// Predict waits while the open simulation is queued or running; Cancel stops it.
+function updateButtons() {
+  const live = state.live && state.openId != null;
+  $("submit").disabled = state.submitting || live;
+  $("submit").title = live ? `#${state.openId} is ${state.job ? state.job.status : "queued"}: wait for it, cancel it, or open another prediction` : "";
+  $("cancel").hidden = !live;
+  $("cancel").textContent = `Cancel #${state.openId}`;
+}
+
+async function cancelOpen() {
+  const id = state.openId;
+  if (id == null) return;
+  $("cancel").disabled = true;
+  try {
+    await api(`/v1/simulations/${id}`, { method: "DELETE" });
+  } catch (error) {
+    // 409: it finished (or was cancelled) meanwhile; open() below shows which.
+    if (error.status !== 409) showError(`cancel #${id}: ${error.message}`);
+  } finally {
+    $("cancel").disabled = false;
+  }
+  if (state.openId === id) await open(id);
+  loadRecent();
 }
 
 async function loadRecent() {
@@ -169,43 +217,131 @@ async function loadRecent() {
     const li = el("li", { "data-id": job.id });
     li.append(el("span", { class: "name" }, `#${job.id} ${job.plan_name || ""}${job.kind === "ensemble" ? " (ensemble)" : ""}`));
     li.append(el("span", { class: "st " + (job.verdict ? job.verdict.verdict : job.status) }, verdict));
-    li.addEventListener("click", () => { history.pushState(null, "", "?simulation=" + job.id); open(job.id); });
+    li.addEventListener("click", () => {
+      if (String(job.id) !== new URLSearchParams(location.search).get("simulation")) history.pushState(null, "", "?simulation=" + job.id);
+      open(job.id);
+    });
     list.append(li);
   }
 }
 
 // ---------------------------------------------------------- a simulation
 
+// Open a simulation in the result pane (and keep polling it while it is queued or
+// running). Another simulation's result never stays on screen under it: a GO
+// shown for a job that has not run is the one thing this page must not do.
 async function open(id) {
+  const token = ++state.token;
   clearTimeout(state.polling);
-  showError("");
+  const first = state.openId !== id;
+  if (first) {
+    showError("");
+    state.openId = id;
+    state.job = null;
+    state.live = false;
+    showState({ id, status: "loading" });
+  }
   let job;
   try {
     job = await getJSON(`/v1/simulations/${id}?points=false`);
   } catch (error) {
+    if (token !== state.token) return;
+    if (!first && !error.status) { // the network dropped one poll: try again
+      state.polling = setTimeout(() => open(id), 3000);
+      return;
+    }
+    state.live = false;
+    updateButtons();
+    $("progress").hidden = true;
+    showEmpty(`Simulation ${id} cannot be shown: ${error.message}`);
     showError(`simulation ${id}: ${error.message}`);
     return;
   }
-  const live = job.status === "queued" || job.status === "running";
-  $("progress").hidden = !live;
-  if (live) {
+  if (token !== state.token) return;
+  state.job = job;
+  state.live = LIVE.includes(job.status);
+  updateButtons();
+  $("progress").hidden = !state.live;
+  if (state.live) {
     $("progress-bar").value = job.progress || 0;
-    $("progress-text").textContent = `#${job.id} ${job.status} ${Math.round(100 * (job.progress || 0))} %`;
+    $("progress-text").textContent = `#${job.id} ${job.status} ${percent(job.progress)}`;
+    showState(job);
+    if (Date.now() - state.healthAt > 5000) checkWorkers();
     state.polling = setTimeout(() => open(id), 1000);
     return;
   }
+  $("no-worker").hidden = true;
+  if (!first) loadRecent(); // it settled while shown
   if (job.status !== "succeeded") {
-    showError(`simulation ${id} ${job.status}${job.error ? ": " + job.error : ""}`);
+    showState(job);
+    if (state.submitted.has(job.id)) showError(`simulation ${id} ${job.status}${job.error ? ": " + job.error : ""}`);
     return;
   }
-  if (job.kind === "ensemble") job = await getJSON(`/v1/simulations/${id}`);
-  const track = await getJSON(`/v1/simulations/${id}/trajectory?format=geojson`);
+  let track;
+  try {
+    if (job.kind === "ensemble") job = await getJSON(`/v1/simulations/${id}`);
+    track = await getJSON(`/v1/simulations/${id}/trajectory?format=geojson`);
+  } catch (error) {
+    if (token !== state.token) return;
+    showEmpty(`Simulation ${id} finished, but its result cannot be read: ${error.message}`);
+    return;
+  }
+  if (token !== state.token) return;
   render(job, track);
-  loadRecent();
+  if (first) loadRecent();
+}
+
+const percent = (p) => `${Math.round(100 * (p || 0))}\u00a0%`; // never "45" on one line and "%" on the next
+
+// A simulation without a result to show: queued, running, failed, cancelled (or being fetched).
+function showState(job) {
+  $("empty").hidden = true;
+  $("shown").hidden = true;
+  $("job-state").hidden = false;
+  delete document.body.dataset.simulation;
+  const badge = $("state-badge");
+  const words = { loading: "…", queued: "QUEUED", running: "RUNNING", failed: "FAILED", cancelled: "CANCELLED", succeeded: "…" };
+  badge.textContent = words[job.status] || String(job.status).toUpperCase();
+  badge.className = "badge state-" + job.status;
+  const what = `#${job.id}${job.plan_name ? " " + job.plan_name : ""}${job.kind === "ensemble" ? " (ensemble)" : ""}`;
+  const lines = {
+    loading: `Opening simulation #${job.id}…`,
+    queued: `${what} is queued, waiting for a worker: no result yet.`,
+    running: `${what} is running (${percent(job.progress)}): no result yet.`,
+    failed: `${what} failed: no result.${job.error ? "\n" + job.error : ""}${job.error_code ? ` (${job.error_code})` : ""}`,
+    cancelled: `${what} was cancelled${job.finished_at ? " at " + utc(job.finished_at) : ""}: no result.`,
+  };
+  $("state-text").textContent = lines[job.status] || `${what} is ${job.status}.`;
+  $("state-bar").hidden = !LIVE.includes(job.status);
+  $("state-bar").value = job.progress || 0;
+}
+
+function showEmpty(message) {
+  $("shown").hidden = true;
+  $("job-state").hidden = true;
+  $("empty").hidden = false;
+  $("empty").textContent = message || "";
+  if (!message) $("empty").append("Pick a plan and press ", el("b", {}, "Predict"), ", or open a recent prediction.");
+  delete document.body.dataset.simulation;
+}
+
+// /health, while a job waits: a queue nobody works through says so, and what to run.
+async function checkWorkers() {
+  state.healthAt = Date.now();
+  let health;
+  try { health = await (await fetch("/health")).json(); } catch (_) { return; }
+  const none = health.workers_seen_recently === 0 && state.live;
+  $("no-worker").hidden = !none;
+  if (none) {
+    $("no-worker").replaceChildren(
+      el("b", {}, "No worker is running"), `: #${state.openId} waits until one starts. Start one where the service runs: `,
+      el("code", {}, "make worker"), " (or ", el("code", {}, "python -m app.worker"), ").");
+  }
 }
 
 function render(job, track) {
   $("empty").hidden = true;
+  $("job-state").hidden = true;
   $("shown").hidden = false;
   // Each part on its own: one that fails says so and leaves the others shown.
   const parts = [
@@ -470,6 +606,7 @@ async function start() {
     loadChoices();
   });
   $("plan-form").addEventListener("submit", submit);
+  $("cancel").addEventListener("click", cancelOpen);
   $("sounding-file").addEventListener("change", (event) => { if (event.target.files[0]) uploadSounding(event.target.files[0]); });
   window.addEventListener("popstate", route);
   await loadChoices().catch((error) => showError(error.message));
@@ -479,7 +616,18 @@ async function start() {
 
 async function route() {
   const id = new URLSearchParams(location.search).get("simulation");
-  if (id && /^\d+$/.test(id)) await open(Number(id));
+  if (id == null || id === "") {
+    clearTimeout(state.polling);
+    state.token++;
+    state.openId = null;
+    state.live = false;
+    updateButtons();
+    $("progress").hidden = true;
+    $("no-worker").hidden = true;
+    showEmpty();
+    return;
+  }
+  if (/^\d+$/.test(id)) await open(Number(id));
 }
 
 start();
