@@ -396,6 +396,11 @@ class MemberPointProperties(Answer):
     member: int = Field(description="The member's index", examples=[7])
     verdict: Literal["GO", "NO-GO"] = Field(description="The member's own verdict")
     point: str = Field(description="float, or landing:<body>", examples=["float"])
+    failed: list[str] = absent(
+        description="The criteria the member failed (empty for a GO; absent from an ensemble summarised before "
+        "members' points carried them)",
+        examples=[["lands_on_land"]],
+    )
 
 
 class MemberPointFeature(Answer):

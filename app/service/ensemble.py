@@ -442,7 +442,8 @@ class Summary:
         for body, p in m["landing_points"].items():
             self.landings.setdefault(body, array("d")).extend(p)
         if m["member"] < MAX_POINT_MEMBERS:
-            props = {"member": m["member"], "verdict": m["verdict"]}
+            # A NO-GO dot on the map says which criteria the member failed.
+            props = {"member": m["member"], "verdict": m["verdict"], "failed": sorted(set(m["failed"]))}
             if m["float_point"] is not None:
                 self.points.append((m["member"], _point(m["float_point"], props, "float")))
             for body, p in m["landing_points"].items():

@@ -214,6 +214,11 @@ def test_the_streamed_summary_is_the_summary_of_the_kept_members(monkeypatch):
     got = whole["metrics"]["burst_altitude_m"]
     assert got["count"] == 12 and got["mean"] == pytest.approx(np.mean(burst), rel=1e-12)
     assert got["p95"] == pytest.approx(np.percentile(burst, 95), rel=1e-12)
+    # Each member's points say what it failed: the launch page's NO-GO dots say why.
+    by_member = {m["member"]: m for m in members}
+    for f in whole["points"]["features"]:
+        m = by_member[f["properties"]["member"]]
+        assert f["properties"]["failed"] == sorted(m["failed"]) and (m["verdict"] == "GO") == (not m["failed"])
     monkeypatch.setattr(E, "MAX_POINT_MEMBERS", 5)
     few = E.summarise(members, spec, ORIGIN)
     assert {f["properties"]["member"] for f in few["points"]["features"]} == set(range(5))

@@ -5,11 +5,12 @@ page showing a finished prediction on its map (issue 16)."""
 from __future__ import annotations
 
 import io
+import re
 
 import numpy as np
 import pytest
 
-from tests.web.conftest import KEY, finished, phone
+from tests.web.conftest import KEY, call, finished, phone
 from tests.web.conftest import open_page as _open_page
 from tests.web.conftest import wait_css as _wait
 
@@ -138,6 +139,7 @@ def test_a_no_go_shows_why_under_its_criterion(service, chromium_driver_factory,
 
 
 def test_the_launch_page_shows_an_ensembles_dispersion(service, flights, chromium_driver_factory, tmp_path):
+    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
 
     base, _ = service
@@ -151,6 +153,15 @@ def test_the_launch_page_shows_an_ensembles_dispersion(service, flights, chromiu
     assert len(_wait(driver, "#map path.ellipse", count=2)) == 2  # 1 and 2 sigma
     assert len(_wait(driver, "#map path.member", count=12)) == 12
     (tmp_path / "ensemble.png").write_bytes(driver.get_screenshot_as_png())
+    # A NO-GO member's dot says on hover which criteria it failed.
+    points = call(base, f"/v1/simulations/{ensemble['id']}")["ensemble"]["points"]["features"]
+    nogo = [f["properties"] for f in points if f["properties"]["verdict"] == "NO-GO"]
+    assert nogo, "this ensemble has no NO-GO member to hover"
+    dot = driver.find_elements(By.CSS_SELECTOR, "#map path.member-NO-GO")[0]
+    ActionChains(driver).move_to_element(dot).perform()
+    tip = _wait(driver, ".leaflet-tooltip:not(.event-label)")[0].text
+    assert re.fullmatch(r"member \d+, (float point|payload landing): NO-GO, failed [a-z_:, ]+", tip), tip
+    assert any(tip.endswith("failed " + ", ".join(p["failed"])) for p in nogo), (tip, nogo)
 
 
 def test_a_crew_submits_a_prediction_and_watches_it_finish(service, chromium_driver_factory):

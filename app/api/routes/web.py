@@ -4,14 +4,16 @@ package ships (app/api/static): nothing comes from another host."""
 
 from __future__ import annotations
 
+import functools
+import gzip
 from pathlib import Path
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.responses import FileResponse, HTMLResponse, Response
 
 from app.api.deps import SettingsDep
-from app.export.world import WORLD_PATH
+from app.export.world import LAND_PATH, WORLD_PATH
 
 STATIC = Path(__file__).resolve().parents[1] / "static"
 VENDOR = "/static/vendor"
@@ -36,10 +38,33 @@ def page_config(settings: SettingsDep) -> dict:
     }
 
 
+@functools.lru_cache(maxsize=4)
+def _gzipped(path: Path) -> bytes:
+    return gzip.compress(path.read_bytes(), compresslevel=9, mtime=0)
+
+
+def _map_layer(path: Path, media_type: str, request: Request) -> Response:
+    """A shipped map file, gzipped on the wire when the browser takes it (a
+    third of its size: 1.3 MB of lines go as 450 kB), cached for a day."""
+    headers = {"Cache-Control": "max-age=86400", "Vary": "Accept-Encoding"}
+    if "gzip" not in request.headers.get("accept-encoding", ""):
+        return FileResponse(path, media_type=media_type, headers=headers)
+    return Response(_gzipped(path), media_type=media_type, headers={**headers, "Content-Encoding": "gzip"})
+
+
 @router.get("/ui/world.json")
-def world_layer() -> FileResponse:
+def world_layer(request: Request) -> Response:
     """Natural Earth 1:50m coastlines and borders: the map without tiles."""
-    return FileResponse(WORLD_PATH, media_type="application/geo+json", headers={"Cache-Control": "max-age=86400"})
+    return _map_layer(WORLD_PATH, "application/geo+json", request)
+
+
+@router.get("/ui/land.json")
+def land_layer(request: Request) -> Response:
+    """Natural Earth 1:50m land as TopoJSON (world-atlas's land-50m, the very
+    polygons lands_on_land tests against): the page fills it, so land and sea
+    differ on the map without tiles. TopoJSON's shared, quantized arcs are
+    a third of the size of the same polygons in GeoJSON."""
+    return _map_layer(LAND_PATH, "application/json", request)
 
 
 @router.get("/docs")

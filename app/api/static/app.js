@@ -396,20 +396,127 @@ function renderVerdict(job) {
   }
 }
 
+const LAND_COLOUR = "#efe9d6";
+
 function ensureMap() {
   if (state.map) return state.map;
   const map = L.map("map", { worldCopyJump: true, preferCanvas: false, minZoom: 1, maxZoom: 18 });
   L.control.scale({ imperial: false }).addTo(map);
+  // Panes under the tracks (overlayPane, 400) whatever order the layers arrive in.
+  for (const [name, z] of [["land", 210], ["coast", 220], ["grid", 230]]) {
+    map.createPane(name).style.zIndex = String(z);
+    map.getPane(name).style.pointerEvents = "none";
+  }
   if (state.config.tile_url) {
     L.tileLayer(state.config.tile_url, { attribution: state.config.tile_attribution || "", maxZoom: 18 }).addTo(map);
+  } else {
+    // Without tiles, land is filled (Natural Earth 1:50m, the land lands_on_land judges by) on the sea's blue.
+    fetch("/ui/land.json").then((r) => r.json()).then((topology) => {
+      L.polygon(landPolygons(topology), { renderer: L.canvas({ pane: "land" }), interactive: false, stroke: false, fillColor: LAND_COLOUR, fillOpacity: 1, smoothFactor: 0.5 }).addTo(map);
+    }).catch((error) => console.error("land layer", error));
   }
-  // The offline layer: Natural Earth coastlines and borders, drawn on a canvas (thousands of lines).
+  // Natural Earth coastlines and borders, drawn on a canvas (thousands of lines).
   fetch("/ui/world.json").then((r) => r.json()).then((world) => {
-    L.geoJSON(world, { renderer: L.canvas(), interactive: false, style: { color: "#6b7a8f", weight: 1 } }).addTo(map).bringToBack();
-  });
-  map.setView([20, 0], 2);
+    L.geoJSON(world, { renderer: L.canvas({ pane: "coast" }), interactive: false, style: { color: "#7d8aa0", weight: 0.8 } }).addTo(map);
+  }).catch((error) => console.error("coast layer", error));
   state.map = map;
+  map.on("moveend resize", drawGraticule);
+  map.setView([20, 0], 2);
   return map;
+}
+
+// TopoJSON land (spec 2.1.4: quantized, delta-encoded arcs; ~i is arc i reversed) as
+// Leaflet polygons, ring by ring as app/export/world.py reads it: longitudes made
+// continuous across the antimeridian, a ring around a pole (Antarctica) closed
+// through it, the seam along the South Pole dropped; a ring past +-180 deg gets a
+// copy a world over, so the land there is filled on both sides.
+function landPolygons(topology) {
+  const [sx, sy] = topology.transform.scale, [tx, ty] = topology.transform.translate;
+  const arcs = topology.arcs.map((arc) => {
+    let x = 0, y = 0;
+    return arc.map(([dx, dy]) => { x += dx; y += dy; return [x * sx + tx, y * sy + ty]; });
+  });
+  const out = [];
+  for (const g of topology.objects.land.geometries) {
+    const polygons = g.type === "MultiPolygon" ? g.arcs : g.type === "Polygon" ? [g.arcs] : [];
+    for (const polygon of polygons) {
+      const rings = [];
+      for (const ring of polygon) {
+        const pts = [];
+        for (const i of ring) {
+          const arc = i >= 0 ? arcs[i] : arcs[~i].slice().reverse();
+          pts.push(...(pts.length ? arc.slice(1) : arc));
+        }
+        let shift = 0, lo = Infinity, hi = -Infinity, south = Infinity, north = -Infinity;
+        const lonlat = pts.map(([lon, lat], k) => {
+          if (k) {
+            const step = lon - pts[k - 1][0];
+            if (step > 180) shift -= 360; else if (step < -180) shift += 360;
+          }
+          lo = Math.min(lo, lon + shift); hi = Math.max(hi, lon + shift);
+          south = Math.min(south, lat); north = Math.max(north, lat);
+          return [lon + shift, lat];
+        });
+        if (north - south < 0.01) continue; // a line along a parallel: no area
+        const first = lonlat[0], last = lonlat[lonlat.length - 1];
+        if (Math.abs(last[0] - first[0]) >= 180) {
+          const pole = south + north < 0 ? -90 : 90;
+          lonlat.push([last[0], pole], [first[0], pole]);
+        }
+        rings.push({ latlngs: lonlat.map(([lon, lat]) => [lat, lon]), lo, hi });
+      }
+      if (!rings.length) continue;
+      out.push(rings.map((r) => r.latlngs));
+      const outer = rings[0];
+      for (const by of [outer.hi > 180 ? -360 : 0, outer.lo < -180 ? 360 : 0]) {
+        if (by) out.push(rings.map((r) => r.latlngs.map(([lat, lon]) => [lat, lon + by])));
+      }
+    }
+  }
+  return out;
+}
+
+// A light graticule with its latitudes and longitudes named at the map's edges,
+// about 100 px apart at any zoom.
+const GRID_STEPS = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 15, 30, 45];
+
+function drawGraticule() {
+  const map = state.map;
+  if (state.grid) state.grid.remove();
+  const size = map.getSize();
+  if (!size.x || !size.y) return;
+  const b = map.getBounds(), west = b.getWest(), east = b.getEast();
+  const south = Math.max(-85, b.getSouth()), north = Math.min(85, b.getNorth());
+  const pick = (span, px) => GRID_STEPS.find((s) => (s / span) * px >= 100) || 45;
+  const dLon = pick(east - west, size.x), dLat = pick(north - south, size.y);
+  const decimals = (d) => (d >= 1 ? 0 : d >= 0.1 ? 1 : 2);
+  const name = (v, d, pos, neg) => `${Math.abs(v).toFixed(decimals(d))}°${v > 0 ? pos : v < 0 ? neg : ""}`;
+  const group = L.layerGroup();
+  const style = { renderer: state.gridRenderer || (state.gridRenderer = L.svg({ pane: "grid" })), interactive: false, color: "#4a5a75", opacity: 0.35, weight: 0.8 };
+  // Labels are left out where a control (zoom, scale, legend) covers them.
+  const box = map.getContainer().getBoundingClientRect();
+  const controls = [...map.getContainer().querySelectorAll(".leaflet-control")].map((c) => c.getBoundingClientRect())
+    .map((r) => ({ x0: r.left - box.left - 4, x1: r.right - box.left + 4, y0: r.top - box.top - 4, y1: r.bottom - box.top + 4 }));
+  const clear = (x0, x1, y0, y1) => x0 >= 0 && x1 <= size.x && !controls.some((c) => x1 > c.x0 && x0 < c.x1 && y1 > c.y0 && y0 < c.y1);
+  const label = (x, y, text, cls) => L.marker(map.containerPointToLatLng([x, y]), {
+    pane: "grid", interactive: false, keyboard: false,
+    icon: L.divIcon({ className: "grid-label " + cls, html: `<span>${text}</span>`, iconSize: null }),
+  }).addTo(group);
+  for (let lon = Math.ceil(west / dLon) * dLon; lon <= east; lon += dLon) {
+    L.polyline([[south, lon], [north, lon]], style).addTo(group);
+    const x = map.latLngToContainerPoint([south, lon]).x;
+    const text = name(((lon + 540) % 360) - 180, dLon, "E", "W");
+    const w = 6 * text.length + 4;
+    if (clear(x - w / 2, x + w / 2, size.y - 16, size.y)) label(x, size.y - 2, text, "grid-lon");
+  }
+  for (let lat = Math.ceil(south / dLat) * dLat; lat <= north; lat += dLat) {
+    L.polyline([[lat, west], [lat, east]], style).addTo(group);
+    const y = map.latLngToContainerPoint([lat, west]).y;
+    const text = name(lat, dLat, "N", "S");
+    if (y > 8 && y < size.y - 20 && clear(0, 6 * text.length + 6, y - 8, y + 8)) label(2, y, text, "grid-lat");
+  }
+  group.addTo(map);
+  state.grid = group;
 }
 
 function renderMap(job, track) {
@@ -459,13 +566,21 @@ function renderMap(job, track) {
   }
   if (ensemble.points) {
     L.geoJSON(ensemble.points, {
-      pointToLayer: (f, latlng) => L.circleMarker(latlng, { radius: 3, weight: 1, color: f.properties.verdict === "GO" ? "#1b8a3a" : "#c62828", fillOpacity: 0.7, className: "member" }),
+      pointToLayer: (f, latlng) => L.circleMarker(latlng, { radius: 3, weight: 1, color: f.properties.verdict === "GO" ? "#1b8a3a" : "#c62828", fillOpacity: 0.7, className: "member member-" + f.properties.verdict }),
+      onEachFeature: (f, layer) => layer.bindTooltip(memberLabel(f.properties)),
     }).addTo(layers);
   }
   const bounds = layers.getBounds();
   // A flight in calm air starts and lands on one point: a zero-size box has no zoom to fit.
   if (bounds.isValid()) map.fitBounds(bounds.pad(0.15), { maxZoom: 11 });
   renderLegend(bodies, Boolean(ensemble.dispersion));
+}
+
+function memberLabel(p) {
+  const where = p.point === "float" ? "float point" : String(p.point || "").replace(/^landing:/, "") + " landing";
+  let why = "";
+  if (p.verdict !== "GO") why = p.failed && p.failed.length ? ", failed " + p.failed.join(", ") : " (this result does not say why)";
+  return `member ${p.member}, ${where}: ${p.verdict}${why}`;
 }
 
 function ellipseLabel(p) {

@@ -1,0 +1,71 @@
+"""The launch page's map, from a browser review: the offline map tells land
+from sea and has a graticule."""
+
+from __future__ import annotations
+
+import io
+import re
+import time
+
+import pytest
+
+from tests.web.conftest import finished, open_page, wait_css
+
+
+@pytest.fixture(scope="module")
+def jobs(service):
+    base, _ = service
+    # A later launch than the plan's, on the plan's site; the plan's own launch; an ensemble.
+    moved = finished(
+        base, {"scenario": "paper-exp2-single", "thermal": False, "launch_time_utc": "2025-05-15T03:00:00Z"}
+    )
+    plain = finished(base, {"scenario": "weather-balloon-totex-1200", "thermal": False})
+    ensemble = finished(
+        base, {"scenario": "weather-balloon-totex-1200", "thermal": False, "ensemble": {"members": 4, "seed": 9}}
+    )
+    assert moved["status"] == plain["status"] == ensemble["status"] == "succeeded"
+    return moved, plain, ensemble
+
+
+def _pixel(png: bytes, x: float, y: float) -> tuple[int, int, int]:
+    from matplotlib.image import imread
+
+    image = imread(io.BytesIO(png), format="png")
+    return tuple(int(round(255 * c)) for c in image[int(round(y)), int(round(x)), :3])
+
+
+def test_the_offline_map_shows_land_sea_and_a_graticule(service, jobs, chromium_driver_factory, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    _, plain, _ = jobs
+    driver = chromium_driver_factory()
+    open_page(driver, base, f"?simulation={plain['id']}")
+    wait_css(driver, f"body[data-simulation='{plain['id']}']")
+    wait_css(driver, "#map .leaflet-land-pane canvas")
+    # The English Midlands and the North Sea, off the track and the graticule (whole degrees here).
+    driver.execute_script("state.map.setView([53, 1], 7, { animate: false })")
+    wait_css(driver, ".grid-label.grid-lat")
+    at = driver.execute_script(
+        "return [[52.6, -1.5], [53.4, 2.5]].map(p => state.map.latLngToContainerPoint(p)).map(q => [q.x, q.y])"
+    )
+    deadline = time.monotonic() + 10
+    while True:  # the land arrives and is drawn on its own time
+        png = driver.find_element(By.ID, "map").screenshot_as_png
+        land, sea = (_pixel(png, x, y) for x, y in at)
+        if (land, sea) == ((0xEF, 0xE9, 0xD6), (0xB9, 0xD3, 0xEA)) or time.monotonic() > deadline:
+            break
+        time.sleep(0.3)
+    (tmp_path / "map.png").write_bytes(png)
+    assert land == (0xEF, 0xE9, 0xD6) and sea == (0xB9, 0xD3, 0xEA), (land, sea)
+    lats = [e.text for e in driver.find_elements(By.CSS_SELECTOR, ".grid-label.grid-lat")]
+    lons = [e.text for e in driver.find_elements(By.CSS_SELECTOR, ".grid-label.grid-lon")]
+    assert lats and all(re.fullmatch(r"5[1-5]°N", t) for t in lats), lats
+    assert len(lons) >= 3 and all(re.fullmatch(r"\d°[EW]|0°", t) for t in lons), lons
+    # The map's layers go gzipped: a third of their size.
+    sizes = driver.execute_script(
+        "return performance.getEntriesByType('resource').filter(e => e.name.includes('/ui/'))"
+        ".map(e => [e.name.split('/ui/')[1], e.encodedBodySize, e.decodedBodySize])"
+    )
+    assert {n for n, *_ in sizes} >= {"land.json", "world.json"}
+    assert all(encoded < decoded / 2 for _, encoded, decoded in sizes if _ != "config.json"), sizes
