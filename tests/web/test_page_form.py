@@ -1,5 +1,5 @@
 """The launch page's map, from a browser review: the offline map tells land
-from sea and has a graticule."""
+from sea and has a graticule, and the labels sit beside their markers."""
 
 from __future__ import annotations
 
@@ -69,3 +69,32 @@ def test_the_offline_map_shows_land_sea_and_a_graticule(service, jobs, chromium_
     )
     assert {n for n, *_ in sizes} >= {"land.json", "world.json"}
     assert all(encoded < decoded / 2 for _, encoded, decoded in sizes if _ != "config.json"), sizes
+
+
+def test_labels_sit_beside_markers_and_a_flight_aloft_shows_its_end(service, jobs, chromium_driver_factory):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    moved, _, _ = jobs
+    driver = chromium_driver_factory()
+    open_page(driver, base, f"?simulation={moved['id']}")
+    wait_css(driver, f"body[data-simulation='{moved['id']}']")
+    assert not any(e["kind"] == "landing" for e in moved["events"])
+    landing = driver.find_element(By.ID, "landing").text
+    assert landing.startswith("payload does not land: still aloft when the simulation ends, 2025-05-15T"), landing
+    assert " km over " in landing and "from launch" in landing
+    assert wait_css(driver, "#map path.event-end")
+    overlaps = driver.execute_script(
+        """
+        const labels = [...document.querySelectorAll('.event-label')];
+        const markers = [...document.querySelectorAll('#map path.event-launch, #map path.event-end')];
+        const hit = (a, b) => a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom;
+        return {
+          texts: labels.map(l => l.textContent),
+          arrows: labels.map(l => getComputedStyle(l, '::before').display),
+          bitten: labels.filter(l => markers.some(m => hit(l.getBoundingClientRect(), m.getBoundingClientRect()))).map(l => l.textContent),
+        };
+        """
+    )
+    assert any(t.startswith("payload aloft, end ") for t in overlaps["texts"]), overlaps
+    assert set(overlaps["arrows"]) == {"none"} and overlaps["bitten"] == [], overlaps

@@ -226,3 +226,18 @@ def test_a_float_in_calm_air_draws_on_a_phone(service, chromium_driver_factory, 
     label = driver.find_element(By.CSS_SELECTOR, "#altitude-chart text")
     assert label.size["height"] >= 10, label.size  # drawn in the box's pixels, not scaled down
     (tmp_path / "phone.png").write_bytes(driver.get_screenshot_as_png())
+    # The time axis takes fewer ticks on a phone: the labels of a 2 h to 4 day flight never touch.
+    for hours in (2, 7.5, 15, 30, 96):
+        gaps = driver.execute_script(
+            """
+            const t0 = Date.parse('2025-06-01T01:00:00Z'), n = 50, span = arguments[0] * 3600e3;
+            const times = [...Array(n).keys()].map(k => new Date(t0 + k * span / (n - 1)).toISOString());
+            renderChart({ features: [{ type: 'Feature', properties: { body: 'payload', coordinate_times_utc: times },
+              geometry: { type: 'LineString', coordinates: times.map((_, k) => [0, 0, 1000 * k]) } }] });
+            const ticks = [...document.querySelectorAll('#altitude-chart text[text-anchor=middle]')]
+              .map(e => e.getBoundingClientRect()).sort((a, b) => a.left - b.left);
+            return { n: ticks.length, gaps: ticks.slice(1).map((r, i) => r.left - ticks[i].right) };
+            """,
+            hours,
+        )
+        assert gaps["n"] >= 2 and min(gaps["gaps"]) >= 8, (hours, gaps)

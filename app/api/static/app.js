@@ -5,7 +5,6 @@
 const $ = (id) => document.getElementById(id);
 const BODY_COLOURS = ["#2656c9", "#d9480f", "#2b8a3e", "#862e9c", "#e67700", "#0b7285"];
 const EVENT_COLOURS = { launch: "#222", release: "#862e9c", float_apex: "#2b8a3e", burst: "#c62828", parachute_open: "#e67700", landing: "#000" };
-const LANDING_SIDES = ["right", "bottom", "top", "left"];
 const LIVE = ["queued", "running"];
 const state = {
   config: { keys_required: false }, map: null, layers: null, polling: null,
@@ -346,7 +345,7 @@ function render(job, track) {
   // Each part on its own: one that fails says so and leaves the others shown.
   const parts = [
     ["verdict", () => renderVerdict(job)], ["map", () => renderMap(job, track)], ["chart", () => renderChart(track)],
-    ["events", () => renderEvents(job)], ["landing", () => renderLanding(job)],
+    ["events", () => renderEvents(job)], ["landing", () => renderLanding(job, track)],
     ["warnings", () => $("warnings").replaceChildren(...(job.warnings || []).map((w) => el("li", {}, w)))],
     ["downloads", () => renderDownloads(job)],
   ];
@@ -421,6 +420,7 @@ function ensureMap() {
   }).catch((error) => console.error("coast layer", error));
   state.map = map;
   map.on("moveend resize", drawGraticule);
+  map.on("zoomend", placeLabels);
   map.setView([20, 0], 2);
   return map;
 }
@@ -535,20 +535,25 @@ function renderMap(job, track) {
         .bindTooltip(`${p.body} track`).addTo(layers);
     }
   }
+  const aloft = aloftAtEnd(job, track);
+  const narrow = map.getSize().x < 600;
+  const sides = labelSides(track, aloft);
+  const labelled = [];
   for (const f of track.features) {
     const p = f.properties || {};
     const g = f.geometry;
     if (g.type === "Point" && p.kind && EVENT_COLOURS[p.kind]) {
       const [lon, lat] = g.coordinates;
       const ends = p.kind === "landing" || p.kind === "launch";
-      const marker = L.circleMarker([lat, lon], { radius: ends ? 7 : 5, color: EVENT_COLOURS[p.kind], fillOpacity: 0.9, className: "event event-" + p.kind });
+      const radius = ends ? 7 : 5;
+      const marker = L.circleMarker([lat, lon], { radius, color: EVENT_COLOURS[p.kind], fillOpacity: 0.9, className: "event event-" + p.kind });
       const label = `${p.kind} (${p.body}) ${utc(p.time_utc)} · ${fixed(p.altitude_m, 0)} m`;
       // Launch and landings are labelled on the map; the other events on hover (they crowd near float).
-      // Landing labels of several bodies point different ways, so two landings close together stay readable.
-      const side = p.kind === "launch" ? "left" : LANDING_SIDES[Math.max(0, bodies.indexOf(p.body)) % LANDING_SIDES.length];
+      const side = p.kind === "launch" ? sides.launch : sides[p.body] || "right";
       marker.bindTooltip(ends ? `${p.kind === "launch" ? "launch" : p.body + " lands"} ${utc(p.time_utc).slice(11)}` : label,
-        ends ? { permanent: true, direction: side, className: "event-label" } : {});
+        ends ? { permanent: true, direction: side, className: "event-label", offset: labelOffset(side, radius) } : {});
       marker.addTo(layers);
+      if (ends) labelled.push({ marker, side, radius });
     } else if (p.kind === "keep_out_zone") {
       L.geoJSON(f, { style: { color: "#c62828", weight: 2, fillOpacity: 0.15, dashArray: "4 3" } }).bindTooltip(`keep-out: ${p.name}`).addTo(layers);
     } else if (p.kind === "ground_station") {
@@ -556,6 +561,14 @@ function renderMap(job, track) {
       L.circle([lat, lon], { radius: p.max_range_m, color: "#0b7285", weight: 1, fill: false, dashArray: "6 4", className: "station-range" }).addTo(layers);
       L.circleMarker([lat, lon], { radius: 5, color: "#0b7285", fillOpacity: 1 }).bindTooltip(`ground station, range ${km(p.max_range_m)}`).addTo(layers);
     }
+  }
+  // A body still aloft when the simulation stops: where and when it was then.
+  for (const end of aloft) {
+    const side = sides[end.body] || "right";
+    const marker = L.circleMarker([end.lat, end.lon], { radius: 6, color: "#000", weight: 2, fillColor: "#fff", fillOpacity: 1, className: "event event-end" })
+      .bindTooltip(`${end.body} aloft, end ${utc(end.time_utc).slice(11)}`, { permanent: true, direction: side, className: "event-label", offset: labelOffset(side, 6) })
+      .addTo(layers);
+    labelled.push({ marker, side, radius: 6 });
   }
   const ensemble = job.ensemble || {};
   if (ensemble.dispersion) {
@@ -572,8 +585,69 @@ function renderMap(job, track) {
   }
   const bounds = layers.getBounds();
   // A flight in calm air starts and lands on one point: a zero-size box has no zoom to fit.
-  if (bounds.isValid()) map.fitBounds(bounds.pad(0.15), { maxZoom: 11 });
+  // Room at the sides for the labels beside the points (less on a phone's small map).
+  if (bounds.isValid()) map.fitBounds(bounds.pad(0.05), { padding: narrow ? [40, 34] : [130, 30], maxZoom: 11, animate: false });
+  state.labelled = labelled;
+  placeLabels();
   renderLegend(bodies, Boolean(ensemble.dispersion));
+}
+
+// Where the launch and each body's landing (or end) are labelled: away from the
+// track, so a label does not lie on it; several bodies ending on one side take
+// that side, then below, then above (placeLabels moves one that does not fit).
+function labelSides(track, aloft) {
+  const ends = new Map();
+  let launch = null;
+  for (const f of track.features) {
+    const p = f.properties || {};
+    if (f.geometry.type !== "Point") continue;
+    if (p.kind === "launch" && !launch) launch = f.geometry.coordinates;
+    if (p.kind === "landing") ends.set(p.body, f.geometry.coordinates);
+  }
+  for (const a of aloft) ends.set(a.body, [a.lon, a.lat]);
+  const out = {};
+  const taken = { left: 0, right: 0 };
+  for (const [body, c] of ends) {
+    const side = launch && c[0] < launch[0] ? "left" : "right";
+    out[body] = [side, "bottom", "top"][taken[side]++ % 3];
+  }
+  out.launch = taken.right && !taken.left ? "left" : taken.left && !taken.right ? "right" : "bottom";
+  return out;
+}
+
+// Each label on its side, unless it would leave the map or cover an earlier label
+// (a phone's small map): then the first side that fits, or the least bad one.
+function placeLabels() {
+  const map = state.map, labelled = state.labelled || [];
+  if (!map || !labelled.length) return;
+  const box = map.getContainer().getBoundingClientRect();
+  const placed = [];
+  const area = (a, b) => Math.max(0, Math.min(a.right, b.right) - Math.max(a.left, b.left)) * Math.max(0, Math.min(a.bottom, b.bottom) - Math.max(a.top, b.top));
+  for (const { marker, side, radius } of labelled) {
+    const tooltip = marker.getTooltip();
+    if (!tooltip || !tooltip.getElement()) continue;
+    let best = null;
+    for (const dir of [side, ...["right", "left", "bottom", "top"].filter((d) => d !== side)]) {
+      tooltip.options.direction = dir;
+      tooltip.options.offset = labelOffset(dir, radius);
+      tooltip.update();
+      const r = tooltip.getElement().getBoundingClientRect();
+      const outside = r.width * r.height - area(r, { left: box.left + 2, right: box.right - 2, top: box.top + 2, bottom: box.bottom - 2 });
+      const bad = outside + placed.reduce((sum, q) => sum + area(r, q), 0);
+      if (!best || bad < best.bad) best = { dir, bad, r };
+      if (bad === 0) break;
+    }
+    tooltip.options.direction = best.dir;
+    tooltip.options.offset = labelOffset(best.dir, radius);
+    tooltip.update();
+    placed.push(best.r);
+  }
+}
+
+// A tooltip beside its marker, not over it (Leaflet's arrow is hidden in app.css).
+function labelOffset(side, radius) {
+  const d = radius + 3;
+  return { right: [d, 0], left: [-d, 0], top: [0, -d], bottom: [0, d] }[side] || [0, 0];
 }
 
 function memberLabel(p) {
@@ -616,7 +690,7 @@ function renderChart(track) {
   const t0 = Math.min(...all), t1 = Math.max(...all);
   const zMax = Math.max(1, ...series.flatMap((s) => s.z));
   // Drawn in the box's own pixels, so the labels keep their size on a phone.
-  const W = Math.max(320, Math.round($("chart").clientWidth) || 900), H = 220, left = 60, right = 10, top = 10, bottom = 30;
+  const W = Math.max(320, Math.round($("chart").clientWidth) || 900), H = 230, left = 60, right = 10, top = 10, bottom = 40;
   const x = (t) => left + ((t - t0) / Math.max(1, t1 - t0)) * (W - left - right);
   const y = (z) => top + (1 - z / zMax) * (H - top - bottom);
   const ns = "http://www.w3.org/2000/svg";
@@ -638,7 +712,10 @@ function renderChart(track) {
     add("line", { x1: left, y1: y(z), x2: W - right, y2: y(z), stroke: "#eee" });
   }
   const span = t1 - t0;
-  const tick = [600e3, 1800e3, 3600e3, 7200e3, 21600e3, 43200e3, 86400e3].find((s) => span / s <= 8) || 86400e3;
+  // At most 8 ticks, and at least 70 px apart (a label is "12:00Z", or a date at midnight): a phone gets fewer.
+  const plotW = W - left - right;
+  const tick = [600e3, 900e3, 1800e3, 3600e3, 7200e3, 10800e3, 21600e3, 43200e3, 86400e3, 172800e3, 604800e3]
+    .find((s) => span / s <= 8 && (s / Math.max(1, span)) * plotW >= 70) || 604800e3;
   for (let t = Math.ceil(t0 / tick) * tick; t <= t1; t += tick) {
     const iso = new Date(t).toISOString();
     // A flight across midnight: each midnight tick names its date.
@@ -670,14 +747,30 @@ function renderEvents(job) {
   }
 }
 
-function renderLanding(job) {
+function renderLanding(job, track) {
   const events = job.events || [];
   const launch = events.find((e) => e.kind === "launch");
-  const parts = events.filter((e) => e.kind === "landing").map((e) => {
-    const from = launch ? ` · ${km(distanceM(launch, e))} at ${bearingDeg(launch.latitude_deg, launch.longitude_deg, e.latitude_deg, e.longitude_deg).toFixed(0)}° from launch` : "";
-    return `${e.body} lands ${utc(e.time_utc)} at ${latLon(e.latitude_deg, e.longitude_deg)}${from}`;
-  });
+  const from = (e) => (launch ? ` · ${km(distanceM(launch, e))} at ${bearingDeg(launch.latitude_deg, launch.longitude_deg, e.latitude_deg, e.longitude_deg).toFixed(0)}° from launch` : "");
+  const parts = events.filter((e) => e.kind === "landing").map((e) => `${e.body} lands ${utc(e.time_utc)} at ${latLon(e.latitude_deg, e.longitude_deg)}${from(e)}`);
+  for (const end of aloftAtEnd(job, track)) {
+    const at = { latitude_deg: end.lat, longitude_deg: end.lon };
+    parts.push(`${end.body} does not land: still aloft when the simulation ends, ${utc(end.time_utc)}, at ${km(end.altitude_m)} over ${latLon(end.lat, end.lon)}${from(at)}`);
+  }
   $("landing").textContent = parts.join("; ") || "No body lands within the simulated time.";
+}
+
+// Each body with a track and no landing: its last point (the simulation's end).
+function aloftAtEnd(job, track) {
+  const landed = new Set((job.events || []).filter((e) => e.kind === "landing").map((e) => e.body));
+  const out = [];
+  for (const f of (track && track.features) || []) {
+    const p = f.properties || {};
+    if (f.geometry.type !== "LineString" || landed.has(p.body) || !f.geometry.coordinates.length) continue;
+    const c = f.geometry.coordinates[f.geometry.coordinates.length - 1];
+    const times = p.coordinate_times_utc || [];
+    out.push({ body: p.body, lon: c[0], lat: c[1], altitude_m: c[2], time_utc: times[times.length - 1] });
+  }
+  return out;
 }
 
 function distanceM(a, b) {
