@@ -1,5 +1,6 @@
-"""The launch page's map, from a browser review: the offline map tells land
-from sea and has a graticule, and the labels sit beside their markers."""
+"""The launch page's form and map, from a browser review: a sounding upload
+says which sounding is flown, the offline map tells land from sea and has a
+graticule, and the labels sit beside their markers."""
 
 from __future__ import annotations
 
@@ -9,7 +10,20 @@ import time
 
 import pytest
 
+from tests.conftest import SOUNDINGS
 from tests.web.conftest import finished, open_page, wait_css
+
+
+def _value(driver, element_id: str) -> str:
+    return driver.execute_script("return document.getElementById(arguments[0]).value", element_id)
+
+
+def _visible_text(driver, element_id: str) -> str | None:
+    """The element's text, or None while it is hidden."""
+    return driver.execute_script(
+        "const e = document.getElementById(arguments[0]); return e.closest('[hidden]') ? null : e.textContent",
+        element_id,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -25,6 +39,42 @@ def jobs(service):
     )
     assert moved["status"] == plain["status"] == ensemble["status"] == "succeeded"
     return moved, plain, ensemble
+
+
+def test_a_sounding_upload_says_what_is_flown(service, chromium_driver_factory, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    driver = chromium_driver_factory()
+    open_page(driver, base)
+    box = driver.find_element(By.ID, "sounding-file")
+    box.send_keys(str(SOUNDINGS / "sp.sounding"))
+    notice = wait_css(driver, "#form-notice:not([hidden])")[0]
+    # Stored with a warning: a notice (role status), not the red error box.
+    assert notice.get_attribute("role") == "status" and "With warnings" in notice.text
+    assert "sp.sounding stored as sounding #" in notice.text and "the next prediction flies it" in notice.text
+    assert _visible_text(driver, "form-error") is None
+    stored = _value(driver, "sounding")
+    assert stored and f"#{stored} " in notice.text and _value(driver, "sounding-file") == ""
+    # A refused file: the input is cleared, the menu keeps the sounding, and the message names it.
+    bad = tmp_path / "not-a-sounding.txt"
+    bad.write_text("hello\n1 2 3\n")
+    box.send_keys(str(bad))
+    error = wait_css(driver, "#form-error:not([hidden])")[0].text
+    assert (
+        error.startswith("not-a-sounding.txt was not stored")
+        and f"flies the sounding chosen above: #{stored} " in error
+    )
+    assert _value(driver, "sounding") == stored and _value(driver, "sounding-file") == ""
+    assert _visible_text(driver, "form-notice") is None
+    # The same file chosen again is sent again (the input was reset, so it changes).
+    driver.execute_script("document.getElementById('form-error').hidden = true")
+    box.send_keys(str(bad))
+    wait_css(driver, "#form-error:not([hidden])")
+    posts = driver.execute_script(
+        "return performance.getEntriesByType('resource').filter(e => e.name.endsWith('/v1/soundings')).length"
+    )
+    assert posts == 3
 
 
 def _pixel(png: bytes, x: float, y: float) -> tuple[int, int, int]:

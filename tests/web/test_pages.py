@@ -175,9 +175,15 @@ def test_a_crew_submits_a_prediction_and_watches_it_finish(service, chromium_dri
     Select(driver.find_element(By.ID, "thermal")).select_by_value("false")
     # The time is typed as ISO 8601 in UTC (a datetime-local field shows the browser's locale, AM/PM).
     driver.find_element(By.ID, "launch-time").send_keys("2025-06-01 09:30")
-    # A site without an elevation keeps the plan's (20 m), not 0 m.
+    # A new site without its elevation is refused: the plan's (20 m, at Cambridge) is not the new site's.
     driver.find_element(By.ID, "site-lat").send_keys("50.2")
     driver.find_element(By.ID, "site-lon").send_keys("-5.3")
+    driver.find_element(By.ID, "submit").click()
+    error = _wait(driver, "#form-error:not([hidden])")[0].text
+    assert "give the new site's elevation" in error, error
+    assert driver.switch_to.active_element.get_attribute("id") == "site-elev"
+    assert driver.execute_script("return new URLSearchParams(location.search).get('simulation')") is None
+    driver.find_element(By.ID, "site-elev").send_keys("88")
     driver.find_element(By.ID, "submit").click()
     try:
         badge = _wait(driver, "#verdict-badge.GO, #verdict-badge.NO-GO", timeout_s=90)[0]
@@ -187,7 +193,7 @@ def test_a_crew_submits_a_prediction_and_watches_it_finish(service, chromium_dri
     sim_id = driver.execute_script("return new URLSearchParams(location.search).get('simulation')")
     assert sim_id and driver.find_element(By.TAG_NAME, "body").get_attribute("data-simulation") == sim_id
     launch = driver.find_element(By.CSS_SELECTOR, "#events tbody tr").text
-    assert "2025-06-01T09:30:00Z" in launch and " 20 " in launch and "50.200°N 5.300°W" in launch, launch
+    assert "2025-06-01T09:30:00Z" in launch and " 88 " in launch and "50.200°N 5.300°W" in launch, launch
     assert driver.find_element(By.ID, "form-error").get_attribute("hidden")
     # The recent list reads as verdicts, not job states.
     _wait(driver, f"#recent li[data-id='{sim_id}'] .st.GO, #recent li[data-id='{sim_id}'] .st.NO-GO")

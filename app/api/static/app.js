@@ -78,6 +78,13 @@ function showError(message) {
   box.hidden = !message;
 }
 
+// What went right but should be read (a sounding stored with warnings): not an error.
+function showNotice(message) {
+  const box = $("form-notice");
+  box.textContent = message || "";
+  box.hidden = !message;
+}
+
 // ------------------------------------------------------------ the form
 
 async function loadChoices() {
@@ -112,16 +119,24 @@ async function loadSoundings(select) {
   if (select != null) box.value = String(select);
 }
 
-async function uploadSounding(file) {
+const flownSounding = () => $("sounding").selectedOptions[0]?.textContent || "none: the plan's atmosphere";
+
+async function uploadSounding(input) {
+  const file = input.files[0];
+  if (!file) return;
   showError("");
+  showNotice("");
   try {
     const text = await file.text();
     const response = await api("/v1/soundings", { method: "POST", headers: { "Content-Type": "text/plain" }, body: text });
     const stored = await response.json();
     await loadSoundings(stored.id);
-    if (stored.warnings && stored.warnings.length) showError("Sounding stored, with warnings:\n" + stored.warnings.join("\n"));
+    const warnings = stored.warnings && stored.warnings.length ? "\nWith warnings:\n" + stored.warnings.join("\n") : "";
+    showNotice(`${file.name} stored as sounding ${flownSounding()}: the next prediction flies it.${warnings}`);
   } catch (error) {
-    showError(`${file.name}: ${error.message}`);
+    showError(`${file.name} was not stored: ${error.message}\nThe next prediction flies the sounding chosen above: ${flownSounding()}.`);
+  } finally {
+    input.value = ""; // choosing the same file again (fixed) uploads it again
   }
 }
 
@@ -139,8 +154,13 @@ function requestBody() {
   const lat = $("site-lat").value, lon = $("site-lon").value, elev = $("site-elev").value;
   if (lat !== "" || lon !== "" || elev !== "") {
     if (lat === "" || lon === "") throw new Error("launch site: give both latitude and longitude");
-    body.launch_site = { latitude_deg: Number(lat), longitude_deg: Number(lon) };
-    if (elev !== "") body.launch_site.elevation_m = Number(elev); // blank keeps the plan's
+    // The plan's elevation belongs to the plan's site: kept for a new site it puts the
+    // launch above or below the ground there (and fails sounding_surface).
+    if (elev === "") {
+      $("site-elev").focus();
+      throw new Error("launch site: give the new site's elevation [m] too (the plan's is for its own site)");
+    }
+    body.launch_site = { latitude_deg: Number(lat), longitude_deg: Number(lon), elevation_m: Number(elev) };
   }
   const members = Number($("members").value || 0);
   if (members > 0) body.ensemble = { members, seed: Number($("seed").value || 0) };
@@ -151,6 +171,7 @@ async function submit(event) {
   event.preventDefault();
   if (state.submitting || state.live) return; // one job at a time (Enter in a field submits too)
   showError("");
+  showNotice("");
   let body;
   try { body = requestBody(); } catch (error) { showError(error.message); return; }
   const text = JSON.stringify(body);
@@ -814,8 +835,9 @@ async function start() {
     loadChoices();
   });
   $("plan-form").addEventListener("submit", submit);
+  $("sounding").addEventListener("change", () => { showNotice(""); showError(""); });
   $("cancel").addEventListener("click", cancelOpen);
-  $("sounding-file").addEventListener("change", (event) => { if (event.target.files[0]) uploadSounding(event.target.files[0]); });
+  $("sounding-file").addEventListener("change", (event) => uploadSounding(event.target));
   window.addEventListener("popstate", route);
   await loadChoices().catch((error) => showError(error.message));
   await route();
