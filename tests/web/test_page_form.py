@@ -1,6 +1,7 @@
-"""The launch page's form and map, from a browser review: a sounding upload
-says which sounding is flown, the offline map tells land from sea and has a
-graticule, and the labels sit beside their markers."""
+"""The launch page's form and map, from a browser review: the form follows the
+simulation opened, bad addresses and refused fields say so, a sounding
+upload says which sounding is flown, the offline map tells land from sea and
+has a graticule, and the labels sit beside their markers."""
 
 from __future__ import annotations
 
@@ -39,6 +40,57 @@ def jobs(service):
     )
     assert moved["status"] == plain["status"] == ensemble["status"] == "succeeded"
     return moved, plain, ensemble
+
+
+def test_the_form_is_set_to_the_simulation_opened(service, jobs, chromium_driver_factory):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    base, _ = service
+    moved, plain, ensemble = jobs
+    driver = chromium_driver_factory()
+    open_page(driver, base, f"?simulation={moved['id']}")
+    wait_css(driver, f"body[data-simulation='{moved['id']}'] #plan-form[data-from='{moved['id']}']")
+    # Its plan (not the menu's first), its thermal model; the launch time it moved, the site it kept.
+    assert _value(driver, "plan") == "scenario:paper-exp2-single"
+    assert _value(driver, "thermal") == "false" and _value(driver, "members") == "0"
+    assert _value(driver, "launch-time") == "2025-05-15T03:00Z"
+    assert [_value(driver, i) for i in ("site-lat", "site-lon", "site-elev")] == ["", "", ""]
+    assert _visible_text(driver, "form-note").startswith(f"Set to #{moved['id']}")
+    # From Recent: the plan's own launch leaves the launch fields blank; an ensemble sets its members.
+    driver.find_element(By.CSS_SELECTOR, f"#recent li[data-id='{plain['id']}']").click()
+    wait_css(driver, f"body[data-simulation='{plain['id']}'] #plan-form[data-from='{plain['id']}']")
+    assert _value(driver, "plan") == "scenario:weather-balloon-totex-1200" and _value(driver, "launch-time") == ""
+    driver.find_element(By.CSS_SELECTOR, f"#recent li[data-id='{ensemble['id']}']").click()
+    wait_css(driver, f"body[data-simulation='{ensemble['id']}'] #plan-form[data-from='{ensemble['id']}']")
+    assert _value(driver, "members") == "4" and _value(driver, "seed") == "9"
+    # An edit is the crew's: the note no longer says the form is the simulation's.
+    Select(driver.find_element(By.ID, "plan")).select_by_value("scenario:paper-exp1-dual")
+    assert _visible_text(driver, "form-note") == f"Changed from #{ensemble['id']}."
+
+
+def test_a_bad_address_and_a_refused_field_say_so(service, chromium_driver_factory):
+    from selenium.webdriver.common.by import By
+
+    base, _ = service
+    driver = chromium_driver_factory()
+    open_page(driver, base, "?simulation=abc")
+    error = wait_css(driver, "#form-error:not([hidden])")[0].text
+    assert "?simulation=abc" in error and "not a simulation number" in error
+    assert "names no simulation" in _visible_text(driver, "empty")
+    open_page(driver, base, "?simulation=99999")
+    assert "simulation 99999" in wait_css(driver, "#form-error:not([hidden])")[0].text
+    assert "cannot be shown" in _visible_text(driver, "empty")
+    # The service refuses a launch time (month 13); then the browser refuses a latitude of
+    # 100 deg before any request: the service's old error is gone, not left as if it applied.
+    open_page(driver, base)
+    driver.find_element(By.ID, "launch-time").send_keys("2025-13-01T10:00")
+    driver.find_element(By.ID, "submit").click()
+    assert "launch_time_utc" in wait_css(driver, "#form-error:not([hidden])")[0].text
+    driver.find_element(By.ID, "site-lat").send_keys("100")
+    driver.find_element(By.ID, "submit").click()
+    wait_css(driver, "#form-error[hidden]", timeout_s=5)
+    assert driver.execute_script("return document.getElementById('site-lat').validity.valid") is False
 
 
 def test_a_sounding_upload_says_what_is_flown(service, chromium_driver_factory, tmp_path):

@@ -16,6 +16,9 @@ const state = {
   retry: null, // { body, key }: a Predict that got no answer is sent again with its Idempotency-Key
   submitted: new Set(), // ids this page submitted: their failures are said beside the form
   healthAt: 0,
+  planNames: new Map(), // option value -> the plan's name, to find a simulation's plan in the menu
+  plans: new Map(), // option value -> the plan (its launch time, site, thermal option)
+  sync: null, // { id, touched }: the form was set from this simulation; touched: edited since
 };
 
 // ---------------------------------------------------------------- the API
@@ -92,13 +95,20 @@ async function loadChoices() {
   plan.replaceChildren();
   const scenarios = await getJSON("/v1/scenarios");
   const group = el("optgroup", { label: "Bundled scenarios" });
-  for (const s of scenarios.items) group.append(el("option", { value: "scenario:" + s.name, title: s.description || "" }, s.name));
+  state.planNames.clear();
+  for (const s of scenarios.items) {
+    group.append(el("option", { value: "scenario:" + s.name, title: s.description || "" }, s.name));
+    state.planNames.set("scenario:" + s.name, s.name);
+  }
   plan.append(group);
   try {
     const plans = await getJSON("/v1/plans?limit=100");
     if (plans.items.length) {
       const stored = el("optgroup", { label: "Stored plans" });
-      for (const p of plans.items) stored.append(el("option", { value: "plan:" + p.id }, `#${p.id} ${p.name}`));
+      for (const p of plans.items) {
+        stored.append(el("option", { value: "plan:" + p.id }, `#${p.id} ${p.name}`));
+        state.planNames.set("plan:" + p.id, p.name);
+      }
       plan.append(stored);
     }
     await loadSoundings();
@@ -190,9 +200,11 @@ async function submit(event) {
     const job = await response.json();
     state.retry = null;
     state.submitted.add(job.id);
+    state.sync = null; // the form is what this job flies
+    formNote("");
     history.pushState(null, "", "?simulation=" + job.id);
     state.submitting = false;
-    await open(job.id);
+    await open(job.id, { fromForm: true });
     loadRecent();
   } catch (error) {
     if (error.status) state.retry = null; // the service answered: nothing was queued
@@ -250,7 +262,7 @@ async function loadRecent() {
 // Open a simulation in the result pane (and keep polling it while it is queued or
 // running). Another simulation's result never stays on screen under it: a GO
 // shown for a job that has not run is the one thing this page must not do.
-async function open(id) {
+async function open(id, how = {}) {
   const token = ++state.token;
   clearTimeout(state.polling);
   const first = state.openId !== id;
@@ -259,6 +271,7 @@ async function open(id) {
     state.openId = id;
     state.job = null;
     state.live = false;
+    if (!how.fromForm) state.sync = null;
     showState({ id, status: "loading" });
   }
   let job;
@@ -281,6 +294,7 @@ async function open(id) {
   state.job = job;
   state.live = LIVE.includes(job.status);
   updateButtons();
+  if (first && !how.fromForm) setFormFrom(job);
   $("progress").hidden = !state.live;
   if (state.live) {
     $("progress-bar").value = job.progress || 0;
@@ -308,6 +322,7 @@ async function open(id) {
   }
   if (token !== state.token) return;
   render(job, track);
+  if (state.sync && state.sync.id === id && state.sync.launchPending && !state.sync.touched) syncLaunch(job);
   if (first) loadRecent();
 }
 
@@ -357,6 +372,79 @@ async function checkWorkers() {
       el("b", {}, "No worker is running"), `: #${state.openId} waits until one starts. Start one where the service runs: `,
       el("code", {}, "make worker"), " (or ", el("code", {}, "python -m app.worker"), ").");
   }
+}
+
+// ------------------------------------------------------- the form from a job
+
+// Opening a simulation sets the form to what it flew (its plan, sounding, thermal
+// model, ensemble, and its launch time and site where they were not the plan's),
+// so Predict flies it again; a plan the menu does not hold is said, not guessed.
+async function setFormFrom(job) {
+  const sync = { id: job.id, touched: false, launchPending: false };
+  state.sync = sync;
+  const matches = [...state.planNames].filter(([, name]) => name === job.plan_name).map(([value]) => value);
+  if (matches.length !== 1) {
+    sync.separate = true;
+    const why = matches.length ? "more than one plan in the menu has that name" : "it is not in the menu";
+    formNote(`The form is separate from #${job.id}: its plan ${job.plan_name ? `"${job.plan_name}"` : ""} cannot be chosen here (${why}).`);
+    $("plan-form").dataset.from = String(job.id);
+    return;
+  }
+  const value = matches[0];
+  $("plan").value = value;
+  const sounding = job.sounding_id == null ? "" : String(job.sounding_id);
+  const known = [...$("sounding").options].some((o) => o.value === sounding);
+  $("sounding").value = known ? sounding : "";
+  const members = job.kind === "ensemble" && job.ensemble ? job.ensemble.members : 0;
+  $("members").value = String(members || 0);
+  if (job.kind === "ensemble" && job.ensemble && job.ensemble.seed != null) $("seed").value = String(job.ensemble.seed);
+  for (const id of ["launch-time", "site-lat", "site-lon", "site-elev"]) $(id).value = "";
+  $("thermal").value = String(Boolean(job.thermal));
+  let plan = state.plans.get(value);
+  if (!plan) {
+    try {
+      const [kind, name] = value.split(/:(.*)/s);
+      plan = kind === "scenario" ? await getJSON(`/v1/scenarios/${encodeURIComponent(name)}`) : (await getJSON(`/v1/plans/${name}`)).plan;
+      state.plans.set(value, plan);
+    } catch (_) { plan = null; }
+  }
+  if (state.sync !== sync) return;
+  if (plan && Boolean((plan.options || {}).thermal ?? true) === Boolean(job.thermal)) $("thermal").value = "";
+  sync.plan = plan;
+  const notes = [];
+  if (!known) notes.push(`its sounding #${job.sounding_id} is not in the menu: set to none`);
+  if (job.events && job.events.length) syncLaunch(job);
+  else {
+    sync.launchPending = true;
+    notes.push("its launch time and site show here once it has run");
+  }
+  formNote(`Set to #${job.id}: Predict flies it again${notes.length ? " (" + notes.join("; ") + ")" : ""}.`);
+  $("plan-form").dataset.from = String(job.id); // for the tests: the form is set
+}
+
+// The launch fields: blank where the simulation flew the plan's own time and site.
+function syncLaunch(job) {
+  const sync = state.sync;
+  sync.launchPending = false;
+  const plan = sync.plan;
+  const launch = (job.events || []).find((e) => e.kind === "launch");
+  const when = job.metrics && job.metrics.launch_time_utc;
+  if (when && !(plan && Date.parse(plan.launch_time_utc) === Date.parse(when))) $("launch-time").value = utc(when).replace(/:00Z$/, "Z");
+  if (launch) {
+    const site = (plan && plan.launch_site) || {};
+    const same = Math.abs(site.latitude_deg - launch.latitude_deg) < 1e-6 && Math.abs(site.longitude_deg - launch.longitude_deg) < 1e-6 &&
+      Math.abs(site.elevation_m - launch.altitude_m) < 0.5;
+    if (!same) {
+      $("site-lat").value = String(+launch.latitude_deg.toFixed(6));
+      $("site-lon").value = String(+launch.longitude_deg.toFixed(6));
+      $("site-elev").value = String(+launch.altitude_m.toFixed(1));
+    }
+  }
+}
+
+function formNote(message) {
+  $("form-note").textContent = message || "";
+  $("form-note").hidden = !message;
 }
 
 function render(job, track) {
@@ -835,6 +923,15 @@ async function start() {
     loadChoices();
   });
   $("plan-form").addEventListener("submit", submit);
+  // The browser refused a field (out of its range): an older error from the service no longer applies.
+  $("plan-form").addEventListener("invalid", () => showError(""), true);
+  const edited = (event) => {
+    if (event.target.id === "sounding-file" || !state.sync || state.sync.touched) return;
+    state.sync.touched = true;
+    if (!state.sync.separate) formNote(`Changed from #${state.sync.id}.`);
+  };
+  $("plan-form").addEventListener("input", edited);
+  $("plan-form").addEventListener("change", edited);
   $("sounding").addEventListener("change", () => { showNotice(""); showError(""); });
   $("cancel").addEventListener("click", cancelOpen);
   $("sounding-file").addEventListener("change", (event) => uploadSounding(event.target));
@@ -857,7 +954,17 @@ async function route() {
     showEmpty();
     return;
   }
-  if (/^\d+$/.test(id)) await open(Number(id));
+  if (!/^\d+$/.test(id)) {
+    clearTimeout(state.polling);
+    state.token++;
+    state.openId = null;
+    state.live = false;
+    updateButtons();
+    showEmpty(`"?simulation=${id}" names no simulation: it takes a simulation's number, as in ?simulation=12.`);
+    showError(`?simulation=${id}: not a simulation number (as in ?simulation=12)`);
+    return;
+  }
+  await open(Number(id));
 }
 
 start();
