@@ -164,6 +164,12 @@ def test_the_offline_map_shows_land_sea_and_a_graticule(service, jobs, chromium_
     lons = [e.text for e in driver.find_elements(By.CSS_SELECTOR, ".grid-label.grid-lon")]
     assert lats and all(re.fullmatch(r"5[1-5]°N", t) for t in lats), lats
     assert len(lons) >= 3 and all(re.fullmatch(r"\d°[EW]|0°", t) for t in lons), lons
+    # Across 180 deg the land goes on: Alaska (Fairbanks, 147.7 deg W) east of the Bering Strait,
+    # in a view centred on the antimeridian (Leaflet does not repeat vector layers itself).
+    driver.execute_script("state.map.setView([62, 180], 4, { animate: false })")
+    x, y = driver.execute_script("const q = state.map.latLngToContainerPoint([64.8, 212.3]); return [q.x, q.y]")
+    assert _pixel(driver.find_element(By.ID, "map").screenshot_as_png, x, y) == (0xEF, 0xE9, 0xD6)
+    assert "180°" in {e.text for e in driver.find_elements(By.CSS_SELECTOR, ".grid-label.grid-lon")}
     # The map's layers go gzipped: a third of their size.
     sizes = driver.execute_script(
         "return performance.getEntriesByType('resource').filter(e => e.name.includes('/ui/'))"

@@ -525,7 +525,7 @@ function ensureMap() {
   }
   // Natural Earth coastlines and borders, drawn on a canvas (thousands of lines).
   fetch("/ui/world.json").then((r) => r.json()).then((world) => {
-    L.geoJSON(world, { renderer: L.canvas({ pane: "coast" }), interactive: false, style: { color: "#7d8aa0", weight: 0.8 } }).addTo(map);
+    L.polyline(coastLines(world), { renderer: L.canvas({ pane: "coast" }), interactive: false, color: "#7d8aa0", weight: 0.8 }).addTo(map);
   }).catch((error) => console.error("coast layer", error));
   state.map = map;
   map.on("moveend resize", drawGraticule);
@@ -534,11 +534,38 @@ function ensureMap() {
   return map;
 }
 
+// A view may reach half a world past +-180 deg (Leaflet does not repeat vector
+// layers): what lies within 90 deg of the antimeridian is drawn a world over too,
+// so Alaska and Chukotka meet there.
+function worldCopies(lo, hi) {
+  return [hi > 90 ? -360 : 0, lo < -90 ? 360 : 0].filter(Boolean);
+}
+
+// The coastline and border arcs as polylines, cut where one crosses +-180 deg
+// (drawn whole, it ran across the world), with their copies a world over.
+function coastLines(world) {
+  const out = [];
+  for (const line of world.geometry.coordinates) {
+    let part = [];
+    const parts = [part];
+    line.forEach(([lon, lat], k) => {
+      if (k && Math.abs(lon - line[k - 1][0]) > 180) parts.push((part = []));
+      part.push([lat, lon]);
+    });
+    for (const q of parts) {
+      if (q.length < 2) continue;
+      out.push(q);
+      const lons = q.map(([, lon]) => lon);
+      for (const by of worldCopies(Math.min(...lons), Math.max(...lons))) out.push(q.map(([lat, lon]) => [lat, lon + by]));
+    }
+  }
+  return out;
+}
+
 // TopoJSON land (spec 2.1.4: quantized, delta-encoded arcs; ~i is arc i reversed) as
 // Leaflet polygons, ring by ring as app/export/world.py reads it: longitudes made
 // continuous across the antimeridian, a ring around a pole (Antarctica) closed
-// through it, the seam along the South Pole dropped; a ring past +-180 deg gets a
-// copy a world over, so the land there is filled on both sides.
+// through it, the seam along the South Pole dropped; and copied a world over (worldCopies).
 function landPolygons(topology) {
   const [sx, sy] = topology.transform.scale, [tx, ty] = topology.transform.translate;
   const arcs = topology.arcs.map((arc) => {
@@ -576,10 +603,7 @@ function landPolygons(topology) {
       }
       if (!rings.length) continue;
       out.push(rings.map((r) => r.latlngs));
-      const outer = rings[0];
-      for (const by of [outer.hi > 180 ? -360 : 0, outer.lo < -180 ? 360 : 0]) {
-        if (by) out.push(rings.map((r) => r.latlngs.map(([lat, lon]) => [lat, lon + by])));
-      }
+      for (const by of worldCopies(rings[0].lo, rings[0].hi)) out.push(rings.map((r) => r.latlngs.map(([lat, lon]) => [lat, lon + by])));
     }
   }
   return out;
@@ -599,7 +623,7 @@ function drawGraticule() {
   const pick = (span, px) => GRID_STEPS.find((s) => (s / span) * px >= 100) || 45;
   const dLon = pick(east - west, size.x), dLat = pick(north - south, size.y);
   const decimals = (d) => (d >= 1 ? 0 : d >= 0.1 ? 1 : 2);
-  const name = (v, d, pos, neg) => `${Math.abs(v).toFixed(decimals(d))}°${v > 0 ? pos : v < 0 ? neg : ""}`;
+  const name = (v, d, pos, neg) => `${Math.abs(v).toFixed(decimals(d))}°${Math.abs(v) === 180 ? "" : v > 0 ? pos : v < 0 ? neg : ""}`;
   const group = L.layerGroup();
   const style = { renderer: state.gridRenderer || (state.gridRenderer = L.svg({ pane: "grid" })), interactive: false, color: "#4a5a75", opacity: 0.35, weight: 0.8 };
   // Labels are left out where a control (zoom, scale, legend) covers them.
