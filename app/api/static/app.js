@@ -671,7 +671,7 @@ function renderMap(job, track) {
   const aloft = aloftAtEnd(job, track);
   const narrow = map.getSize().x < 600;
   const sides = labelSides(track, aloft);
-  const labelled = [];
+  const labelled = [], markers = [];
   for (const f of track.features) {
     const p = f.properties || {};
     const g = f.geometry;
@@ -686,6 +686,7 @@ function renderMap(job, track) {
       marker.bindTooltip(ends ? `${p.kind === "launch" ? "launch" : p.body + " lands"} ${utc(p.time_utc).slice(11)}` : label,
         ends ? { permanent: true, direction: side, className: "event-label", offset: labelOffset(side, radius) } : {});
       marker.addTo(layers);
+      markers.push(marker);
       if (ends) labelled.push({ marker, side, radius });
     } else if (p.kind === "keep_out_zone") {
       L.geoJSON(f, { style: { color: "#c62828", weight: 2, fillOpacity: 0.15, dashArray: "4 3" } }).bindTooltip(`keep-out: ${p.name}`).addTo(layers);
@@ -701,6 +702,7 @@ function renderMap(job, track) {
     const marker = L.circleMarker([end.lat, end.lon], { radius: 6, color: "#000", weight: 2, fillColor: "#fff", fillOpacity: 1, className: "event event-end" })
       .bindTooltip(`${end.body} aloft, end ${utc(end.time_utc).slice(11)}`, { permanent: true, direction: side, className: "event-label", offset: labelOffset(side, 6) })
       .addTo(layers);
+    markers.push(marker);
     labelled.push({ marker, side, radius: 6 });
   }
   const ensemble = job.ensemble || {};
@@ -721,6 +723,7 @@ function renderMap(job, track) {
   // Room at the sides for the labels beside the points (less on a phone's small map).
   if (bounds.isValid()) map.fitBounds(bounds.pad(0.05), { padding: narrow ? [40, 34] : [130, 30], maxZoom: 11, animate: false });
   state.labelled = labelled;
+  state.markers = markers;
   placeLabels();
   renderLegend(bodies, Boolean(ensemble.dispersion));
 }
@@ -748,19 +751,21 @@ function labelSides(track, aloft) {
   return out;
 }
 
-// Each label on its side, unless it would leave the map or cover an earlier label
-// (a phone's small map): then the first side that fits, or the least bad one.
+// Each label on its side, unless it would leave the map or cover a marker or an
+// earlier label (a phone's small map): then the first side that fits, or the least bad one.
 function placeLabels() {
   const map = state.map, labelled = state.labelled || [];
   if (!map || !labelled.length) return;
   const box = map.getContainer().getBoundingClientRect();
-  const placed = [];
+  // The event markers are in the way as much as the labels placed before.
+  const placed = (state.markers || []).map((m) => m.getElement()).filter(Boolean).map((e) => e.getBoundingClientRect());
   const area = (a, b) => Math.max(0, Math.min(a.right, b.right) - Math.max(a.left, b.left)) * Math.max(0, Math.min(a.bottom, b.bottom) - Math.max(a.top, b.top));
   for (const { marker, side, radius } of labelled) {
     const tooltip = marker.getTooltip();
     if (!tooltip || !tooltip.getElement()) continue;
     let best = null;
-    for (const dir of [side, ...["right", "left", "bottom", "top"].filter((d) => d !== side)]) {
+    // Above or below before the other side, where the track runs.
+    for (const dir of [side, ...["bottom", "top", "right", "left"].filter((d) => d !== side)]) {
       tooltip.options.direction = dir;
       tooltip.options.offset = labelOffset(dir, radius);
       tooltip.update();
