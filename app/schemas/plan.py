@@ -101,20 +101,21 @@ FT = 0.3048
 def check_rate_m_s(value: float | None, field: str) -> float | None:
     """A climb rate a balloon can have, or an error naming the likely unit mistake."""
     if value is not None and value > MAX_ASCENT_RATE_M_S:
-        raise ValueError(
-            f"{value:g} m/s is faster than a balloon climbs (at most {MAX_ASCENT_RATE_M_S:g} m/s): was it feet per "
-            f"minute? {value:g} ft/min is {value * FT / 60.0:.2f} m/s"
-        )
+        why = f"{value:g} m/s is faster than a balloon climbs (at most {MAX_ASCENT_RATE_M_S:g} m/s)"
+        in_m_s = value * FT / 60.0
+        if in_m_s <= MAX_ASCENT_RATE_M_S:  # a hint only where feet per minute would be a real climb rate
+            why += f": was it feet per minute? {value:g} ft/min is {in_m_s:.2f} m/s"
+        raise ValueError(why)
     return value
 
 
 def check_altitude_m(value: float | None, limit_m: float) -> float | None:
     """An altitude a balloon can reach, or an error naming the likely unit mistake."""
     if value is not None and value > limit_m:
-        raise ValueError(
-            f"{value:g} m is above what a balloon reaches ({limit_m / 1000:g} km): was it feet? "
-            f"{value:g} ft is {value * FT:.0f} m"
-        )
+        why = f"{value:g} m is above what a balloon reaches ({limit_m / 1000:g} km)"
+        if value * FT <= limit_m:  # a hint only where feet would be a height a balloon reaches
+            why += f": was it feet? {value:g} ft is {value * FT:.0f} m"
+        raise ValueError(why)
     return value
 
 

@@ -259,3 +259,18 @@ def test_every_criterion_the_verdict_can_fail_has_a_crew_s_explanation():
     names |= set(re.findall(r'check\(\s*"([a-z_]+)"', source))
     assert {"releases_before_burst", "design_altitude", "sounding_wind_gap", "lifts_off"} <= names
     assert names - set(E.FAILURE_EXPLANATIONS) == set()
+
+
+@pytest.mark.parametrize(
+    "target", [{"float_altitude_m": 1e308}, {"burst_altitude_m": 1e300}, {"ascent_rate_m_s": 1e308}]
+)
+def test_a_value_no_unit_mistake_explains_gets_no_unit_hint(target):
+    # 1e308 m was answered "1e+308 ft is 30479999...m": a 300-digit number, for a value
+    # that is not a height (nor a climb rate) in feet either.
+    from app.errors import PlanError
+    from app.service.inflation import targets_from
+
+    with pytest.raises(PlanError) as exc:
+        targets_from(**target)
+    assert exc.value.field == next(iter(target)) and "ft" not in exc.value.message, exc.value.message
+    assert len(exc.value.message) < 120, exc.value.message
