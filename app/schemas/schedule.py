@@ -80,19 +80,61 @@ SoundingChoice = (
 )
 
 
+#: The fields of a cron expression: (name, lowest, highest value). A weekday is 0-7 (0 and 7 are Sunday).
+CRON_FIELDS = (("minute", 0, 59), ("hour", 0, 23), ("day", 1, 31), ("month", 1, 12), ("weekday", 0, 7))
+#: One item of a field's list: ``*`` or ``a`` or ``a-b``, then optionally ``/step`` (after ``*`` or a range).
+_CRON_ITEM = re.compile(r"(\*|[0-9]+(?:-[0-9]+)?)(?:/([0-9]+))?")
+
+
+def _cron_number(digits: str) -> int:
+    """A field's number; past 4 digits (leading zeros aside) only its first 4,
+    which is out of every field's range all the same."""
+    return int(digits.lstrip("0")[:4] or "0")
+
+
+def _cron_field(text: str, name: str, lo: int, hi: int) -> None:
+    """One field of a cron expression: a list of numbers, ``*`` and ranges
+    ``a-b`` (a <= b), each optionally with a step; ValueError naming the part."""
+    for item in text.split(","):
+        m = _CRON_ITEM.fullmatch(item)
+        if not item:
+            raise ValueError(f"{name} {text!r}: an empty item in its list")
+        if m is None:
+            raise ValueError(
+                f"{name} {item!r}: give numbers {lo}-{hi}, *, a range a-b, a step (*/n, a-b/n) or a list of those "
+                "(names and L, W, ?, # are not plain cron)"
+            )
+        span, step = m.group(1), m.group(2)
+        if span != "*":
+            first, _, last = span.partition("-")
+            a, b = _cron_number(first), _cron_number(last or first)
+            for value, part in ((a, first), (b, last or first)):
+                if not lo <= value <= hi:
+                    raise ValueError(f"{name} {item!r}: {part} is outside {lo}-{hi}")
+            if a > b:
+                raise ValueError(f"{name} {item!r}: the range {span} runs backwards (give {b}-{a}, or a list)")
+            if step is not None and "-" not in span:
+                raise ValueError(f"{name} {item!r}: a step follows * or a range a-b (give {a}-{hi}/{step})")
+        if step is not None and not 1 <= _cron_number(step) <= hi - lo + 1:
+            raise ValueError(f"{name} {item!r}: the step {step} is outside 1-{hi - lo + 1}")
+
+
 def check_cron(value: str | None) -> str | None:
     """A 5-field cron expression (minute hour day-of-month month day-of-week,
-    UTC), normalised to single spaces; ValueError otherwise."""
+    UTC), normalised to single spaces; ValueError naming the field otherwise.
+    Plain cron only: numbers, ``*``, ranges ``a-b`` with a <= b, steps and
+    lists. croniter's extensions are refused: ``L``, ``W``, ``#``, ``?``, R
+    (a random minute, drawn anew by each reader: no timetable), H (hashed),
+    names, and a range that runs backwards (croniter wraps it: ``1-0`` was
+    every minute)."""
     if value is None:
         return None
     fields = value.split()
     if len(fields) != 5:
         raise ValueError(f"a cron expression has 5 fields (minute hour day month weekday), not {len(fields)}")
     text = " ".join(fields)
-    # croniter's extensions R (a random minute, drawn anew by each reader: no
-    # timetable) and H (hashed) are not cron's.
-    if any(token.upper() in ("R", "H") for f in fields for token in re.split(r"[,\-/()]", f)):
-        raise ValueError(f"{text!r}: R and H are not cron fields (give the minute and hour)")
+    for field, (name, lo, hi) in zip(fields, CRON_FIELDS, strict=True):
+        _cron_field(field, name, lo, hi)
     if not croniter.is_valid(text):
         raise ValueError(f"{text!r} is not a valid cron expression")
     try:  # valid, yet a date that never comes (30 February) finds no slot
@@ -164,8 +206,8 @@ class _ScheduleFields(Strict):
     cron: str | None = Field(
         None,
         max_length=100,
-        description="Run at the slots of this 5-field cron expression (minute hour day month weekday), in UTC; "
-        "or give interval_s",
+        description="Run at the slots of this 5-field cron expression (minute hour day month weekday), in UTC: "
+        "numbers, *, ranges a-b, steps (*/n, a-b/n) and lists; or give interval_s",
         examples=["30 5,17 * * *"],
     )
     sounding: SoundingChoice = Field(

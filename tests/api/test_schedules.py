@@ -103,6 +103,36 @@ def test_validation_errors_are_422_naming_the_field(shared_api, change, field):
     assert "literal" not in r.json()["field"] and "function-after" not in r.json()["field"], r.json()
 
 
+@pytest.mark.parametrize(
+    "cron, named",
+    [
+        ("1-0 * * * *", "minute '1-0'"),  # croniter wrapped it round: every minute
+        ("*/99999999999999999999 * * * *", "minute '*/99999999999999999999'"),
+        ("L * * * *", "minute 'L'"),
+        ("* * L * *", "day 'L'"),
+        ("* * 15W * *", "day '15W'"),
+        ("* * ? * *", "day '?'"),
+        ("* * * * 5#3", "weekday '5#3'"),
+        ("* * * JAN *", "month 'JAN'"),
+        ("0 0 1 13 *", "month '13'"),
+        ("*/0 * * * *", "minute '*/0'"),
+    ],
+)
+def test_cron_beyond_plain_five_field_cron_is_refused_naming_the_part(shared_api, cron, named):
+    client, _ = shared_api
+    r = client.post("/v1/schedules", json={**BODY, "interval_s": None, "cron": cron}, headers=A)
+    assert r.status_code == 422 and r.json()["field"] == "cron", r.text
+    assert named in r.json()["detail"], r.json()["detail"]
+
+
+@pytest.mark.parametrize("cron", ["30 5,17 * * *", "*/15 * * * *", "0-30/10 1-5 1,15 */2 1-5", "0 0 * * 7"])
+def test_plain_cron_is_taken(shared_api, cron):
+    client, _ = shared_api
+    body = {**BODY, "interval_s": None, "cron": cron, "active": False}
+    r = client.post("/v1/schedules", json=body, headers=A)
+    assert r.status_code == 201 and r.json()["cron"] == cron, r.text
+
+
 def test_another_keys_schedule_is_not_found(api):
     client, _ = api
     sid = client.post("/v1/schedules", json=BODY, headers=A).json()["id"]
