@@ -47,12 +47,16 @@ LOCATION = {
 }
 
 
-def answer(model: type[BaseModel], description: str, status: int = 200, location: bool = False) -> Responses:
+def answer(model: type[BaseModel], description: str, status: int = 200, location: bool | str = False) -> Responses:
     """A route's documented JSON answer (the route returns it as it builds it:
-    the model documents, it does not filter; see app.api.responses)."""
+    the model documents, it does not filter; see app.api.responses), with a
+    required ``Location`` header when ``location`` is given (True: a job's;
+    text: what the address is)."""
     out: dict[str, Any] = {"description": description, "content": {"application/json": {"schema": _ref(model)}}}
     if location:
-        out["headers"] = LOCATION
+        out["headers"] = (
+            LOCATION if location is True else {"Location": {**LOCATION["Location"], "description": location}}
+        )
     return {status: out}
 
 

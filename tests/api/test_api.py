@@ -381,6 +381,23 @@ def test_plans_round_trip(env):
     assert any("no sounding given" in w for w in done["warnings"])
 
 
+def test_a_stored_plan_or_sounding_answers_with_its_location(env):
+    # Schedules, simulations and studies said where they were; plans and soundings did not.
+    from app.api.routes.soundings import EXAMPLE_SOUNDING
+
+    client, _ = env
+    plan = client.post("/v1/plans", json=client.get("/v1/scenarios/nasa-reference-zpb").json())
+    sounding = client.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={"content-type": "text/csv"})
+    files = {"file": ("example.csv", EXAMPLE_SOUNDING.encode(), "text/csv")}
+    uploaded = client.post("/v1/soundings", files=files)
+    for r, base in ((plan, "/v1/plans"), (sounding, "/v1/soundings"), (uploaded, "/v1/soundings")):
+        assert r.status_code == 201 and r.headers["location"] == f"{base}/{r.json()['id']}", (r.status_code, r.headers)
+        assert client.get(r.headers["location"]).json()["id"] == r.json()["id"]
+    paths = client.get("/openapi.json").json()["paths"]
+    for path in ("/v1/plans", "/v1/soundings"):
+        assert paths[path]["post"]["responses"]["201"]["headers"]["Location"]["required"] is True, path
+
+
 def test_a_stored_plan_that_breaks_a_newer_rule_is_a_422_naming_it(env, tmp_path):
     # Stored before keep-out rings had to be closed: flying it again must name
     # the rule, not fail with a 500.

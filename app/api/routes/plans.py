@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter
+from fastapi.responses import JSONResponse
 
 from app.api.deps import DB, Limit, Offset, PathId, Who
 from app.api.openapi import UNDECODABLE, answer, problems
@@ -18,11 +19,17 @@ router = APIRouter(tags=["plans"])
     "/plans",
     status_code=201,
     summary="Store a launch plan",
-    responses={**answer(StoredPlan, "Stored: the plan as it will be flown", 201), **UNDECODABLE, **problems(422)},
+    responses={
+        **answer(StoredPlan, "Stored: the plan as it will be flown", 201, location="The plan's address"),
+        **UNDECODABLE,
+        **problems(422),
+    },
 )
 def post_plan(plan: LaunchPlan, session: DB, who: Who):
     row = svc.create_plan(session, plan, who.owner)
-    return {"id": row.id, "name": row.name, "plan": row.body}
+    return JSONResponse(
+        {"id": row.id, "name": row.name, "plan": row.body}, status_code=201, headers={"Location": f"/v1/plans/{row.id}"}
+    )
 
 
 @router.get("/plans", summary="Stored plans", responses={**answer(PlanList, "A page of plans"), **problems(422)})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Query, Request
+from fastapi.responses import JSONResponse
 
 from app.api.deps import DB, Limit, Offset, PathId, Who
 from app.api.openapi import answer, bad_request, problems
@@ -63,7 +64,7 @@ SOUNDING_BODY = {
     summary="Store a sounding file as it comes",
     openapi_extra=SOUNDING_BODY,
     responses={
-        **answer(StoredSounding, "Stored: its summary", 201),
+        **answer(StoredSounding, "Stored: its summary", 201, location="The sounding's address"),
         **bad_request("Bad Request: a multipart body without a boundary, or broken (Starlette's answer)"),
         **problems(422, why={422: "An unreadable file (line names where), an unknown format, no file field"}),
     },
@@ -83,7 +84,7 @@ async def post_sounding(
         data = await request.body()
         source = "body"
     row = svc.store_sounding(session, data, format, source, who.owner)
-    return {"id": row.id, **row.summary}
+    return JSONResponse({"id": row.id, **row.summary}, status_code=201, headers={"Location": f"/v1/soundings/{row.id}"})
 
 
 @router.get(
