@@ -372,21 +372,25 @@ def prepare(
     return Submission(values, chunks)
 
 
+def _asked(plan: Any, sounding_id: int | None, thermal: bool, spec: dict | None) -> dict[str, Any]:
+    """What a job asks for, as a repeated Idempotency-Key compares it: the
+    plan flown, the sounding, thermal, and a batch's ensemble or study."""
+    spec = spec or {}
+    return {
+        "plan": plan,
+        "sounding_id": sounding_id,
+        "thermal": thermal,
+        "ensemble": spec.get("ensemble"),
+        "study": spec.get("study"),
+        "preset": spec.get("preset"),
+    }
+
+
 def _same_request(row: SimulationRow, values: dict[str, Any], body: str) -> SimulationRow:
     """The job a repeated Idempotency-Key names, when the repeat asks for the
-    same thing (plan, sounding, thermal, ensemble); an error otherwise."""
-    asked = {
-        "plan": json.loads(body),
-        "sounding_id": values["sounding_id"],
-        "thermal": values["thermal"],
-        "ensemble": (values.get("spec") or {}).get("ensemble"),
-    }
-    stored = {
-        "plan": row.plan,
-        "sounding_id": row.sounding_id,
-        "thermal": row.thermal,
-        "ensemble": (row.spec or {}).get("ensemble"),
-    }
+    same thing (plan, sounding, thermal, ensemble or study); an error otherwise."""
+    asked = _asked(json.loads(body), values["sounding_id"], values["thermal"], values.get("spec"))
+    stored = _asked(row.plan, row.sounding_id, row.thermal, row.spec)
     differs = [k for k in asked if json.dumps(asked[k], sort_keys=True) != json.dumps(stored[k], sort_keys=True)]
     if differs:
         raise IdempotencyMismatch(
@@ -449,11 +453,10 @@ def prepare_study(
     """Check a parameter study and shape it for ``enqueue`` (``owner`` and
     ``scope`` as for ``prepare``). A preset gives the base plan, the spec and
     the thermal choice; a request's own spec or thermal flag replaces the
-    preset's, its launch overrides set the base plan's."""
-    if idempotency_key:
-        existing = _by_key(session, idempotency_key, ("study",), owner)
-        if existing is not None:
-            return existing
+    preset's, its launch overrides set the base plan's. A repeated
+    Idempotency-Key returns the first study when it asks for the same, and
+    is an IdempotencyMismatch when it does not."""
+    existing = _by_key(session, idempotency_key, ("study",), owner) if idempotency_key else None
     if preset is not None:
         if any(x is not None for x in (plan, plan_id, scenario)):
             raise PlanError("preset", "give a preset or a plan (plan, plan_id, scenario), not both")
@@ -481,6 +484,8 @@ def prepare_study(
         "thermal": plan_thermal if thermal is None else thermal,
         "spec": {"study": spec.model_dump(), "thermal": thermal, "preset": preset, "chunks": len(chunks)},
     }
+    if existing is not None:
+        return _same_request(existing, values, body)
     return Submission(values, tuple({"start": a, "stop": b} for a, b in chunks))
 
 
@@ -549,9 +554,8 @@ def _stored(
         row = _by_key(session, key, kinds, values["owner"]) if key else None
         if row is None:
             raise error or RuntimeError("an insert that returned no id left no job under its Idempotency-Key")
-        if values["kind"] != "study":  # a concurrent first request took the key: same request, or an error
-            row = _same_request(row, values, str(values["plan"]))
-        return row, False
+        # A concurrent first request took the key: the same request, or an error.
+        return _same_request(row, values, str(values["plan"])), False
     # The representation reads the stored plan as data: a read-only parse, once per distinct plan.
     return SimulationRow(id=new_id, **{**values, "plan": _plan_view(values["plan"])}), True
 

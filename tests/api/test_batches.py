@@ -178,6 +178,32 @@ def test_an_idempotency_key_is_not_shared_across_kinds(env):
     assert r.status_code == 409 and "k1" in r.json()["detail"]
 
 
+def test_a_study_key_reused_with_another_request_is_a_422(env):
+    # It silently answered with the first study, as if the second request had been queued.
+    client, _ = env
+    h = {"Idempotency-Key": "study-1"}
+    body = {
+        "scenario": "paper-exp1-dual",
+        "mode": "equilibrium",
+        "parameters": [{"path": "stack.payload.mass_kg", "values": [0.5, 1.0]}],
+        "metrics": ["equilibrium_altitude_m"],
+    }
+    first = client.post("/v1/studies", json=body, headers=h)
+    assert first.status_code == 202, first.text
+    again = client.post("/v1/studies", json=body, headers=h)
+    assert again.status_code == 200 and again.json()["id"] == first.json()["id"]
+    for other in (
+        {**body, "parameters": [{"path": "stack.payload.mass_kg", "values": [0.5, 2.0]}]},
+        {**body, "thermal": not first.json()["thermal"]},
+        {"preset": "paper-fig23-payload-helium"},
+        {**body, "launch_time_utc": "2026-06-01T12:00:00Z"},
+    ):
+        r = client.post("/v1/studies", json=other, headers=h)
+        assert r.status_code == 422 and r.json()["code"] == "idempotency_mismatch", (other, r.text)
+        assert "'study-1'" in r.json()["detail"] and str(first.json()["id"]) in r.json()["detail"]
+    assert len(client.get("/v1/studies").json()["items"]) == 1
+
+
 def test_a_request_overrides_its_preset_field_by_field(env):
     client, _ = env
     r = client.post("/v1/studies", json={"preset": "paper-fig23-payload-helium", "metrics": ["equilibrium_altitude_m"]})
