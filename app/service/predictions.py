@@ -400,20 +400,21 @@ def _same_request(row: SimulationRow, values: dict[str, Any], body: str) -> Simu
     return row
 
 
-_IN_FLIGHT: set[tuple[str, str]] = set()
+_IN_FLIGHT: set[tuple[str, str, str]] = set()
 _IN_FLIGHT_LOCK = threading.Lock()
 
 
 @contextlib.contextmanager
-def idempotency_guard(owner: str, key: str | None) -> Iterator[None]:
+def idempotency_guard(owner: str, key: str | None, kind: str = "jobs") -> Iterator[None]:
     """Hold ``owner``'s Idempotency-Key while its request is checked and
     stored: the same key arriving meanwhile (in this process) is a 409, as
     the IETF Idempotency-Key draft says; once stored, a repeat gets the job.
-    Across processes the database's unique index does the same job."""
+    Across processes the database's unique index does the same job. ``kind``
+    is where the key lives (jobs: simulations and studies; schedules)."""
     if key is None:
         yield
         return
-    token = (owner, key)
+    token = (kind, owner, key)
     with _IN_FLIGHT_LOCK:
         if token in _IN_FLIGHT:
             raise IdempotencyInFlight(

@@ -14,6 +14,8 @@ reason, and notified like any other.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from collections.abc import Callable, Iterable
 from datetime import UTC, datetime, timedelta
@@ -24,7 +26,7 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from app.errors import INTERNAL_ERROR, InputError, NotFound, StratoplanError, error_info
+from app.errors import INTERNAL_ERROR, IdempotencyMismatch, InputError, NotFound, StratoplanError, error_info
 from app.logs import get_logger
 from app.schemas.ensemble import EnsembleSpec
 from app.schemas.plan import LaunchOverrides, LaunchSite
@@ -164,16 +166,72 @@ def create(
 ) -> ScheduleRow:
     """Store ``owner``'s new schedule; its first slot is now (interval) or
     the next cron slot."""
+    return submit(session, body, owner, scope, now)[0]
+
+
+def submit(
+    session: Session,
+    body: ScheduleCreate,
+    owner: str = "",
+    scope: str | None = None,
+    now: datetime | None = None,
+    idempotency_key: str | None = None,
+) -> tuple[ScheduleRow, bool]:
+    """:func:`create` with an Idempotency-Key: (row, created). A repeated key
+    (``owner``'s) with the same request returns the schedule it made, as it
+    stands now (changed or not since); with another request it is an
+    IdempotencyMismatch. A deleted schedule's key is free again."""
     now = now or _now()
     fields = {**DEFAULTS, **_values(body)}
+    digest = request_hash(fields)
+    if idempotency_key is not None and (existing := _by_key(session, owner, idempotency_key)) is not None:
+        return _same_request(existing, digest), False
     check(session, fields, scope, now)
-    row = ScheduleRow(owner=owner, created_at=now, updated_at=now, version=1, **fields)
+    row = ScheduleRow(
+        owner=owner,
+        created_at=now,
+        updated_at=now,
+        version=1,
+        idempotency_key=idempotency_key,
+        request_hash=digest if idempotency_key is not None else None,
+        **fields,
+    )
     row.next_run_at = first_slot(row.interval_s, row.cron, now) if row.active else None
-    with write_lock(session):
-        ids.assign(session, row, "schedules")
-        session.add(row)
-        session.commit()
+    try:
+        with write_lock(session):
+            ids.assign(session, row, "schedules")
+            session.add(row)
+            session.commit()
+    except IntegrityError:  # the key was taken meanwhile, by a request in another process
+        session.rollback()
+        existing = _by_key(session, owner, idempotency_key) if idempotency_key is not None else None
+        if existing is None:
+            raise
+        return _same_request(existing, digest), False
     log.info("schedule %d created: %s", row.id, describe(row))
+    return row, True
+
+
+def request_hash(fields: dict[str, Any]) -> str:
+    """The SHA-256 of a creating request's fields (its defaults filled in), as
+    canonical JSON: what a repeated Idempotency-Key is compared by."""
+    text = json.dumps(fields, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _by_key(session: Session, owner: str, key: str) -> ScheduleRow | None:
+    return session.execute(
+        select(ScheduleRow).where(ScheduleRow.owner == owner, ScheduleRow.idempotency_key == key)
+    ).scalar_one_or_none()
+
+
+def _same_request(row: ScheduleRow, digest: str) -> ScheduleRow:
+    """The schedule a repeated Idempotency-Key made, when the repeat is the same request."""
+    if row.request_hash != digest:
+        raise IdempotencyMismatch(
+            f"Idempotency-Key {row.idempotency_key!r} was used for schedule {row.id} with a different request; "
+            "send the same request to get that schedule, or use a new key"
+        )
     return row
 
 

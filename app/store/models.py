@@ -134,9 +134,12 @@ class ScheduleRow(Base):
     ``cron``). ``next_run_at`` is the next slot (None while inactive); a
     worker that fires a slot moves it on in the transaction that inserts
     the run, guarded by ``version`` (bumped by every change), so one slot
-    fires once however many workers poll."""
+    fires once however many workers poll. ``idempotency_key`` (unique per
+    owner) is the creating request's, with ``request_hash``, the SHA-256 of
+    what it asked for: a repeat of the same request gets this schedule."""
 
     __tablename__ = "schedules"
+    __table_args__ = (Index("uq_schedules_owner_idempotency_key", "owner", "idempotency_key", unique=True),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
@@ -161,6 +164,8 @@ class ScheduleRow(Base):
     next_run_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True, index=True)
     last_slot_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     version: Mapped[int] = mapped_column(Integer, default=1)
+    idempotency_key: Mapped[str | None] = mapped_column(String(200), nullable=True)
+    request_hash: Mapped[str | None] = mapped_column(String(64), nullable=True)
 
 
 class DeliveryRow(Base):

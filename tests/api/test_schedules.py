@@ -10,6 +10,7 @@ from fastapi.testclient import TestClient
 from app.api.main import create_app
 from app.api.routes.soundings import EXAMPLE_SOUNDING
 from app.service import jobs
+from app.service import predictions as svc
 from app.service import schedules as sch
 from app.settings import Settings
 from app.store.db import make_engine, make_sessionmaker
@@ -133,6 +134,33 @@ def test_plain_cron_is_taken(shared_api, cron):
     assert r.status_code == 201 and r.json()["cron"] == cron, r.text
 
 
+def test_a_repeated_idempotency_key_gives_the_first_schedule(api):
+    # A retried POST made a second schedule: two runs, two notices, every slot.
+    client, _ = api
+    key = {**A, "Idempotency-Key": "morning-run"}
+    first = client.post("/v1/schedules", json=BODY, headers=key)
+    assert first.status_code == 201, first.text
+    again = client.post("/v1/schedules", json=BODY, headers=key)
+    assert again.status_code == 200 and again.json()["id"] == first.json()["id"], again.text
+    assert again.headers["location"] == first.headers["location"]
+    assert len(client.get("/v1/schedules", headers=A).json()["items"]) == 1
+    for other in ({**BODY, "interval_s": 7200}, {**BODY, "webhook_url": None}, {**BODY, "active": False}):
+        r = client.post("/v1/schedules", json=other, headers=key)
+        assert r.status_code == 422 and r.json()["code"] == "idempotency_mismatch", (other, r.text)
+        assert "'morning-run'" in r.json()["detail"] and f"schedule {first.json()['id']}" in r.json()["detail"]
+    # The defaults a request leaves out are the same request; a change since does not matter.
+    client.patch(first.headers["location"], json={"interval_s": 600}, headers=A)
+    r = client.post("/v1/schedules", json={**BODY, "active": True, "launch_offset_s": 0}, headers=key)
+    assert r.status_code == 200 and r.json()["interval_s"] == 600, r.text
+    # Another API key's Idempotency-Key is its own.
+    theirs = client.post("/v1/schedules", json=BODY, headers={**B, "Idempotency-Key": "morning-run"})
+    assert theirs.status_code == 201 and theirs.json()["id"] != first.json()["id"]
+    # Deleted, its key is free again.
+    client.delete(first.headers["location"], headers=A)
+    r = client.post("/v1/schedules", json=BODY, headers=key)
+    assert r.status_code == 201 and r.json()["id"] != first.json()["id"]
+
+
 def test_another_keys_schedule_is_not_found(api):
     client, _ = api
     sid = client.post("/v1/schedules", json=BODY, headers=A).json()["id"]
@@ -214,8 +242,8 @@ def test_every_schedule_answer_is_the_documented_one(api):
     spec = schemathesis.openapi.from_dict(document)
     seen = set()
 
-    def call(method, url, path, **kw):
-        r = client.request(method, url, headers=A, **kw)
+    def call(method, url, path, headers=None, **kw):
+        r = client.request(method, url, headers={**A, **(headers or {})}, **kw)
         answer = document["paths"][path][method.lower()]["responses"].get(str(r.status_code))
         assert answer is not None, f"{method} {url} -> {r.status_code}: undocumented: {r.text[:300]}"
         assert r.headers["content-type"].split(";")[0] in answer["content"]
@@ -229,6 +257,10 @@ def test_every_schedule_answer_is_the_documented_one(api):
     ]
     call("POST", "/v1/schedules", "/v1/schedules", json={**BODY, "interval_s": 1})
     call("POST", "/v1/schedules", "/v1/schedules", json={**BODY, "scenario": "nope"})
+    for _ in range(2):  # 201, then 200: the same schedule
+        call("POST", "/v1/schedules", "/v1/schedules", json={**BODY, "active": False}, headers={"Idempotency-Key": "d"})
+    with svc.idempotency_guard("alice", "busy", "schedules"):  # 409: its first request is in flight
+        call("POST", "/v1/schedules", "/v1/schedules", json=BODY, headers={"Idempotency-Key": "busy"})
     call("GET", "/v1/schedules", "/v1/schedules")
     call("GET", "/v1/schedules?limit=0", "/v1/schedules")
     call("GET", f"/v1/schedules/{sid}", one)

@@ -14,6 +14,7 @@ from datetime import UTC, datetime, timedelta
 import pytest
 from sqlalchemy import func, select
 
+from app.errors import IdempotencyMismatch
 from app.schemas.plan import LaunchPlan
 from app.schemas.schedule import ScheduleCreate, ScheduleUpdate
 from app.service import ingest, jobs, webhooks
@@ -84,6 +85,31 @@ def test_an_interval_schedules_slots_and_launches_are_whole_seconds(factory):
     ((slot, _, _, plan),) = _runs(factory, row.id)
     assert slot == T0 + timedelta(seconds=20) and slot.microsecond == 0
     assert plan["launch_time_utc"] == "2026-06-01T11:10:20Z"
+
+
+def test_a_schedules_idempotency_key_taken_meanwhile_gives_that_schedule(factory, monkeypatch):
+    # Two processes with one key: both look it up before either commits; the
+    # unique index refuses the second insert, which answers with the first's schedule.
+    body = ScheduleCreate.model_validate({"scenario": SCENARIO, "thermal": False, "interval_s": 600})
+    with factory() as s:
+        first, created = sch.submit(s, body, owner="ops", now=T0, idempotency_key="k")
+    assert created
+    real = sch._by_key
+    calls = []
+
+    def not_yet(session, owner, key):
+        calls.append(key)
+        return None if len(calls) == 1 else real(session, owner, key)
+
+    monkeypatch.setattr(sch, "_by_key", not_yet)
+    with factory() as s:
+        again, created = sch.submit(s, body, owner="ops", now=T0, idempotency_key="k")
+        assert not created and again.id == first.id and len(calls) == 2
+        other = ScheduleCreate.model_validate({"scenario": SCENARIO, "thermal": False, "interval_s": 900})
+        calls.clear()
+        with pytest.raises(IdempotencyMismatch):
+            sch.submit(s, other, owner="ops", now=T0, idempotency_key="k")
+        assert s.execute(select(func.count()).select_from(ScheduleRow)).scalar_one() == 1
 
 
 def test_missed_slots_fire_once_for_the_latest_slot(factory):

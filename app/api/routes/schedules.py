@@ -11,7 +11,7 @@ from typing import Any
 from fastapi import APIRouter
 from fastapi.responses import JSONResponse
 
-from app.api.deps import DB, Limit, Offset, PathId, Who
+from app.api.deps import DB, IdempotencyKey, Limit, Offset, PathId, Who
 from app.api.openapi import answer, problems
 from app.api.responses import (
     DeliveryList,
@@ -108,19 +108,27 @@ NOT_YOURS = {404: "No such schedule (or another key's)"}
     summary="Schedule a prediction: a plan on an interval or a cron timetable, with a webhook",
     responses={
         201: {**answer(Schedule, "Created: the schedule, with its first slot", 201)[201], "headers": LOCATION},
+        200: {
+            **answer(Schedule, "A repeated Idempotency-Key with the same request: its schedule as it stands")[200],
+            "headers": LOCATION,
+        },
         **problems(
             404,
+            409,
             422,
             why={
                 404: "No such plan_id, sounding id or scenario (or another key's)",
-                422: "A field is invalid or missing (field names it), or the plan does not build",
+                409: "The Idempotency-Key is in use by a request still in flight",
+                422: "A field is invalid or missing (field names it), the plan does not build, or the "
+                "Idempotency-Key was used for another request",
             },
         ),
     },
 )
-def post_schedule(body: ScheduleCreate, session: DB, who: Who):
-    row = sch.create(session, body, who.owner, who.scope)
-    return JSONResponse(schedule_json(row), status_code=201, headers=_location(row))
+def post_schedule(body: ScheduleCreate, session: DB, who: Who, idempotency_key: IdempotencyKey = None):
+    with svc.idempotency_guard(who.owner, idempotency_key, "schedules"):
+        row, created = sch.submit(session, body, who.owner, who.scope, idempotency_key=idempotency_key)
+    return JSONResponse(schedule_json(row), status_code=201 if created else 200, headers=_location(row))
 
 
 @router.get(
