@@ -398,6 +398,34 @@ def test_a_stored_plan_or_sounding_answers_with_its_location(env):
         assert paths[path]["post"]["responses"]["201"]["headers"]["Location"]["required"] is True, path
 
 
+def test_a_sounding_is_read_off_the_event_loop(env, monkeypatch):
+    # The route is async: reading a 4.4 MB file in it held every other request (/health
+    # waited seconds). The reader must run where the event loop is not.
+    import asyncio
+
+    from app.api.routes.soundings import EXAMPLE_SOUNDING
+
+    client, _ = env
+    on_loop = []
+    real = svc.read_sounding
+
+    def reader(*args, **kwargs):
+        try:
+            asyncio.get_running_loop()
+            on_loop.append(True)
+        except RuntimeError:
+            on_loop.append(False)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(svc, "read_sounding", reader)
+    raw = client.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={"content-type": "text/csv"})
+    files = {"file": ("example.csv", EXAMPLE_SOUNDING.encode(), "text/csv")}
+    multipart = client.post("/v1/soundings", files=files)
+    bad = client.post("/v1/soundings", content=b"height_m,pressure_hPa\n0,1000\n100,x\n")
+    assert raw.status_code == multipart.status_code == 201 and bad.status_code == 422, (raw.text, multipart.text)
+    assert on_loop == [False, False, False]
+
+
 def test_a_stored_plan_that_breaks_a_newer_rule_is_a_422_naming_it(env, tmp_path):
     # Stored before keep-out rings had to be closed: flying it again must name
     # the rule, not fail with a 500.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import JSONResponse
+from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import DB, Limit, Offset, PathId, Who
 from app.api.openapi import answer, bad_request, problems
@@ -83,7 +84,8 @@ async def post_sounding(
     else:
         data = await request.body()
         source = "body"
-    row = svc.store_sounding(session, data, format, source, who.owner)
+    # Reading a file of megabytes takes seconds: in the thread pool, not on the event loop every request waits for.
+    row = await run_in_threadpool(svc.store_sounding, session, data, format, source, who.owner)
     return JSONResponse({"id": row.id, **row.summary}, status_code=201, headers={"Location": f"/v1/soundings/{row.id}"})
 
 
