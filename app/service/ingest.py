@@ -172,6 +172,7 @@ def fetch_station(
         return None
     try:
         parsed = read_sounding(data, None, url)
+        parsed.require_flight_levels(url)
     except SoundingError as exc:
         log.warning("sounding of %s: %s", station, exc)
         return None

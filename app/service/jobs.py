@@ -20,7 +20,7 @@ from sqlalchemy import select
 from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session
 
-from app.errors import INTERNAL_ERROR, JobLost, StratoplanError, error_info
+from app.errors import INTERNAL_ERROR, InputError, JobLost, StratoplanError, error_info
 from app.export.tables import json_safe
 from app.logs import get_logger, job_context
 from app.schemas.ensemble import EnsembleSpec
@@ -96,7 +96,7 @@ def _run_claimed(session: Session, session_factory, job: SimulationRow, worker_i
         log.info("stopped: %s", exc)
         reason, code = str(exc), error_info(exc).code
     except StratoplanError as exc:
-        log.exception("failed: %s", _brief(exc))
+        _log_failure("failed", exc)
         reason, code = str(exc), error_info(exc).code
     except Exception as exc:  # a bug must fail the job with its reason, never lose it
         log.exception("failed: %s: %s", type(exc).__name__, _brief(exc))
@@ -152,6 +152,16 @@ def internal_error_message(kind: str, job_id: int) -> str:
     """What a client reads for a bug: no traceback, paths or values (those go
     to the worker's log, under the job id)."""
     return f"internal error ({kind}) in job {job_id}: the worker log has the details; please report it"
+
+
+def _log_failure(what: str, exc: StratoplanError) -> None:
+    """Log a job's failure: an input error (its plan, its sounding: the
+    request's fault, which its reason says) as a warning, without the
+    traceback that a failure of the service's own gets."""
+    if isinstance(exc, InputError):
+        log.warning("%s: %s", what, _brief(exc))
+    else:
+        log.exception("%s: %s", what, _brief(exc))
 
 
 def _brief(exc: BaseException) -> str:
@@ -230,7 +240,7 @@ def _settle(session: Session, parent_id: int) -> bool:
     try:
         result = _summarise(session, parent, items)
     except StratoplanError as exc:
-        log.exception("summary failed: %s", _brief(exc))
+        _log_failure("summary failed", exc)
         session.rollback()
         return _finish(session, parent_id, None, f"summary failed: {exc}", error_info(exc).code)
     except Exception as exc:  # a bug must fail the batch with its reason, not the worker

@@ -70,8 +70,10 @@ def store_sounding(
     commit: bool = True,
 ) -> SoundingRow:
     """Parse and store a sounding as ``owner``'s (raises SoundingError naming
-    the line); ``commit`` False leaves it flushed in the caller's transaction."""
+    the line, or saying it has too few levels for any flight to fly through);
+    ``commit`` False leaves it flushed in the caller's transaction."""
     s = read_sounding(data, fmt, source)
+    s.require_flight_levels(source)  # refused now, not by every job that flies through it
     buf = io.BytesIO()
     np.savez_compressed(buf, **{k: getattr(s, k) for k in _SOUNDING_ARRAYS})
     row = SoundingRow(

@@ -110,14 +110,20 @@ class Sounding:
             ]
         return out
 
+    def require_flight_levels(self, source: str | None = None) -> None:
+        """SoundingError (of ``source``, else the format) unless 2 or more
+        levels have height, pressure and temperature: the air a flight needs."""
+        z, p, t = self.height_m, self.pressure_Pa, self.temperature_K
+        if np.count_nonzero(np.isfinite(z) & np.isfinite(p) & np.isfinite(t)) < 2:
+            raise SoundingError(0, "fewer than 2 levels with height, pressure and temperature", source or self.format)
+
     def to_environment(self, wind_above_top: str = "hold") -> Environment:
         """The physics environment of physics-model.md 2.2: air from the levels
         with height, pressure and temperature; wind (u, v linear in height)
         from every level that has one."""
+        self.require_flight_levels()
         z, p, t = self.height_m, self.pressure_Pa, self.temperature_K
         thermo = np.isfinite(z) & np.isfinite(p) & np.isfinite(t)
-        if np.count_nonzero(thermo) < 2:
-            raise SoundingError(0, "fewer than 2 levels with height, pressure and temperature", self.format)
         windy = np.isfinite(z) & np.isfinite(self.wind_u_m_s) & np.isfinite(self.wind_v_m_s)
         source = ProfileSource(
             self.station,

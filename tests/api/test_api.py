@@ -426,6 +426,40 @@ def test_a_sounding_is_read_off_the_event_loop(env, monkeypatch):
     assert on_loop == [False, False, False]
 
 
+ONE_LEVEL = b"height_m,pressure_hPa,temperature_C\n100,1000,15\n200,,14\n"
+
+
+def test_a_sounding_no_flight_can_fly_through_is_refused_at_upload(env):
+    # It was stored (201), then every flight through it failed in the worker.
+    client, _ = env
+    for r in (
+        client.post("/v1/soundings", content=ONE_LEVEL, headers={"content-type": "text/csv"}),
+        client.post("/v1/soundings", files={"file": ("one.csv", ONE_LEVEL, "text/csv")}),
+    ):
+        assert r.status_code == 422 and r.json()["code"] == "unreadable_sounding", r.text
+        assert "fewer than 2 levels with height, pressure and temperature" in r.json()["detail"]
+    assert "one.csv" in r.json()["detail"]  # the upload's name
+    assert client.get("/v1/soundings").json()["items"] == []
+
+
+def test_a_job_through_a_sounding_no_flight_can_use_fails_without_a_traceback(env, monkeypatch, caplog):
+    # One stored before uploads were checked: the job fails with the reason, and the
+    # worker logs it as the input error it is, not as a crash.
+    from app.soundings.model import Sounding
+
+    client, work = env
+    with monkeypatch.context() as m:
+        m.setattr(Sounding, "require_flight_levels", lambda self, source=None: None)
+        sid = client.post("/v1/soundings", content=ONE_LEVEL, headers={"content-type": "text/csv"}).json()["id"]
+    sim = client.post("/v1/simulations", json={"scenario": "weather-balloon-totex-1200", "sounding_id": sid}).json()
+    with caplog.at_level("INFO", logger="stratoplan"):
+        work()
+    done = client.get(f"/v1/simulations/{sim['id']}").json()
+    assert done["status"] == "failed" and "fewer than 2 levels" in done["error"], done
+    failed = [r for r in caplog.records if r.getMessage().startswith("failed:")]
+    assert failed and all(r.exc_info is None and r.levelname == "WARNING" for r in failed), failed
+
+
 def test_a_stored_plan_that_breaks_a_newer_rule_is_a_422_naming_it(env, tmp_path):
     # Stored before keep-out rings had to be closed: flying it again must name
     # the rule, not fail with a 500.

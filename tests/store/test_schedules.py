@@ -404,6 +404,22 @@ def test_the_drop_folder_stores_each_file_once(factory, tmp_path):
         assert s.execute(select(func.count()).select_from(IngestedFileRow)).scalar_one() == 3
 
 
+def test_the_drop_folder_records_a_sounding_no_flight_can_use_as_unreadable(factory, tmp_path, caplog):
+    folder = tmp_path / "drop"
+    folder.mkdir()
+    (folder / "one.csv").write_bytes(b"height_m,pressure_hPa,temperature_C\n100,1000,15\n")
+    old = time.time() - 60
+    os.utime(folder / "one.csv", (old, old))
+    with factory() as s, caplog.at_level("INFO", logger="stratoplan"):
+        (done,) = ingest.scan(s, folder, owner="ops")
+        assert done.sounding_id is None and "fewer than 2 levels" in done.error and "one.csv" in done.error
+        assert s.execute(select(func.count()).select_from(SoundingRow)).scalar_one() == 0
+        assert s.execute(select(IngestedFileRow.error)).scalar_one() == done.error
+        assert ingest.scan(s, folder, owner="ops") == []  # not tried again until it changes
+    logged = [r for r in caplog.records if "one.csv" in r.getMessage()]
+    assert logged and all(r.exc_info is None for r in logged)
+
+
 @pytest.mark.skipif(not SOUNDINGS.is_dir(), reason="shared validation data not found")
 def test_a_file_name_that_is_not_utf8_does_not_stop_the_folder(factory, tmp_path):
     # Its name could not be sent to the database, so every scan failed, and the good
