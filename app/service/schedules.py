@@ -385,7 +385,11 @@ def _run(session: Session, row: ScheduleRow, slot: datetime, now: datetime) -> t
         reason, code = f"internal error ({type(exc).__name__}) preparing schedule {row.id}'s run", INTERNAL_ERROR
     failed = {
         "owner": row.owner,
-        "plan": {"name": row.scenario or f"plan {row.plan_id}"},
+        # What is known of the plan: its name, and when the run was to launch (its slot plus the offset).
+        "plan": {
+            "name": row.scenario or f"plan {row.plan_id}",
+            "launch_time_utc": launch.astimezone(UTC).isoformat().replace("+00:00", "Z"),
+        },
         "sounding_id": None,
         "thermal": True if row.thermal is None else row.thermal,
         "idempotency_key": None,

@@ -102,8 +102,11 @@ def verdict_of(result: ResultRow | None) -> str | None:
 
 
 def notice(run: SimulationRow, result: ResultRow | None) -> dict[str, Any]:
-    """The JSON a webhook receives for a finished run."""
+    """The JSON a webhook receives for a finished run (without a result, a
+    failed run's metrics still say when it was to launch)."""
     metrics = {} if result is None else result.metrics or {}
+    if metrics.get("launch_time_utc") is None:
+        metrics = {**metrics, "launch_time_utc": (run.plan or {}).get("launch_time_utc")}
     return json_safe(
         {
             "event": "schedule.run.finished",

@@ -215,6 +215,27 @@ def test_runs_latest_and_deliveries(api):
     assert client.get(f"/v1/schedules/{sid}/runs", params={"offset": 1}, headers=A).json()["items"] == []
 
 
+def test_a_run_that_fails_before_flying_still_says_when_it_was_to_launch(api):
+    # No sounding of the station: the run fails as it fires, and listed
+    # launch_time_utc: null, in /runs and in its webhook, though slot + offset is known.
+    import json
+
+    from app.store.models import DeliveryRow
+
+    client, factory = api
+    body = {**BODY, "launch_offset_s": 1800, "sounding": {"latest_for_station": "NONE"}}
+    sid = client.post("/v1/schedules", json=body, headers=A).json()["id"]
+    with factory() as s:
+        (run_id,) = sch.fire_due(s, datetime.now(UTC) + timedelta(seconds=1))
+        notice = json.loads(s.query(DeliveryRow).filter(DeliveryRow.simulation_id == run_id).one().body)
+    (run,) = client.get(f"/v1/schedules/{sid}/runs", headers=A).json()["items"]
+    assert run["status"] == "failed" and "'NONE'" in run["error"], run
+    slot = datetime.fromisoformat(run["slot_at"].replace("Z", "+00:00"))
+    assert run["launch_time_utc"] is not None, run
+    assert datetime.fromisoformat(run["launch_time_utc"].replace("Z", "+00:00")) - slot == timedelta(seconds=1800)
+    assert notice["status"] == "failed" and notice["metrics"]["launch_time_utc"] == run["launch_time_utc"], notice
+
+
 def test_a_deleted_schedules_ids_are_not_handed_out_again(api):
     # SQLite gave a deleted newest row's id to the next row: schedule B took A's id and
     # B's first notice A's X-Stratoplan-Delivery, which receivers drop as a repeat.
