@@ -28,6 +28,7 @@ from app.errors import (
     error_info,
 )
 from app.logs import get_logger
+from app.schemas.base import client_error
 from app.schemas.plan import LaunchPlan
 
 log = get_logger("api.problems")
@@ -103,7 +104,8 @@ async def invalid_request(request: Request, exc: RequestValidationError) -> JSON
     """A request FastAPI could not parse: the first error names the field, all
     are listed. Its ``code`` is the one the service's own checks give the same
     field: ``invalid_plan`` in the plan (:func:`_in_plan`), else ``invalid_input``."""
-    err = exc.errors()[0]
+    errors = [client_error(e) for e in exc.errors()]  # the fields as the client spells them
+    err = errors[0]
     if err.get("type") == "json_invalid":  # its loc is (body, character offset): no field to name
         at = err["loc"][1] if len(err["loc"]) > 1 else "?"
         why = (err.get("ctx") or {}).get("error", err["msg"])
@@ -124,7 +126,7 @@ async def invalid_request(request: Request, exc: RequestValidationError) -> JSON
         f"{loc}: {err['msg']}",
         code=info.code,
         field=loc,
-        errors=[{"field": ".".join(str(x) for x in e["loc"]), "message": e["msg"]} for e in exc.errors()],
+        errors=[{"field": ".".join(str(x) for x in e["loc"]), "message": e["msg"]} for e in errors],
     )
 
 

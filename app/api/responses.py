@@ -890,7 +890,7 @@ class ScheduleRun(Answer):
     status: JobState = Field(description="queued, running, succeeded, failed or cancelled")
     verdict: Literal["GO", "NO-GO"] | None = Field(description="Its verdict; null until it has one")
     error: str | None = Field(
-        description="Why it failed; null unless failed", examples=["schedule 3: plan 4 not found"]
+        description="Why it failed; null unless failed", examples=["schedule 3: plan_id: plan 4 not found"]
     )
     error_code: str | None = Field(
         description="Why it failed, for a program; null unless failed",

@@ -8,14 +8,15 @@ fault; each field's own rules are here."""
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 from urllib.parse import urlsplit
 
 from croniter import croniter
-from pydantic import Discriminator, Field, StrictBool, Tag, field_validator
+from pydantic import Discriminator, Field, StrictBool, field_validator
 
-from app.schemas.base import Strict
+from app.schemas.base import Strict, branch
 from app.schemas.ensemble import EnsembleSpec
 from app.schemas.ids import RowId
 from app.schemas.plan import LaunchSite
@@ -55,21 +56,22 @@ class SoundingById(Strict):
 #: null: the plan's own atmosphere. Resolved when each run fires.
 def _sounding_kind(value: Any) -> str | None:
     """Which form a ``sounding`` is, by its shape, so an error names that form's
-    own field instead of the first form pydantic tried."""
-    if isinstance(value, str):
-        return "latest"
+    own field instead of the first form pydantic tried (any other text is
+    none of them: the error lists the forms)."""
+    if value == "latest":
+        return LATEST.tag
     if isinstance(value, LatestForStation) or (isinstance(value, dict) and "latest_for_station" in value):
-        return "by_station"
+        return BY_STATION.tag
     if isinstance(value, SoundingById) or (isinstance(value, dict) and "id" in value):
-        return "by_id"
+        return BY_ID.tag
     return None
 
 
+# The tags name no field of the request: its errors leave them out (sounding.id, not sounding.by_id.id).
+LATEST, BY_STATION, BY_ID = branch("sounding:latest"), branch("sounding:by_station"), branch("sounding:by_id")
 SoundingChoice = (
     Annotated[
-        Annotated[Literal["latest"], Tag("latest")]
-        | Annotated[LatestForStation, Tag("by_station")]
-        | Annotated[SoundingById, Tag("by_id")],
+        Annotated[Literal["latest"], LATEST] | Annotated[LatestForStation, BY_STATION] | Annotated[SoundingById, BY_ID],
         Discriminator(
             _sounding_kind,
             custom_error_type="sounding_choice",
@@ -155,13 +157,30 @@ def check_webhook_url(value: str | None) -> str | None:
     parts = urlsplit(value)
     if parts.scheme not in ("http", "https") or not parts.hostname:
         raise ValueError("must be an absolute http:// or https:// URL")
+    if "@" in parts.netloc:
+        raise ValueError("a webhook URL has no user name or password (user@host): give the receiver's address alone")
     try:
         parts.port  # noqa: B018 - raises on a port that is not a number in 0-65535
     except ValueError:
         raise ValueError("its port is not a number from 1 to 65535") from None
     if parts.port == 0:
         raise ValueError("its port is not a number from 1 to 65535")
+    if re.fullmatch(WEBHOOK_URL, value) is None:  # what the document's pattern says, in words
+        raise ValueError("must be an absolute http:// or https:// URL whose host starts with a letter, digit or [")
     return value
+
+
+def _string_pattern(pattern: str) -> Callable[[dict[str, Any]], None]:
+    """A JSON schema hook: ``pattern`` on the text branch of an optional field
+    (checked by its validator, which says what is wrong in words, where
+    pydantic's own check would answer with the regular expression)."""
+
+    def hook(schema: dict[str, Any]) -> None:
+        for branch_schema in schema.get("anyOf", [schema]):
+            if branch_schema.get("type") == "string":
+                branch_schema["pattern"] = pattern
+
+    return hook
 
 
 def _not_null(schema: dict[str, Any]) -> None:
@@ -223,7 +242,7 @@ class _ScheduleFields(Strict):
     webhook_url: str | None = Field(
         None,
         max_length=2000,
-        pattern=WEBHOOK_URL,
+        json_schema_extra=_string_pattern(WEBHOOK_URL),
         description="POSTed a signed JSON notice when each run finishes (http or https)",
         examples=["https://ops.example/hooks/stratoplan"],
     )

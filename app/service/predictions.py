@@ -33,6 +33,7 @@ from app.errors import (
     IdempotencyMismatch,
     NotFound,
     PlanError,
+    ScenarioNotFound,
     plan_error_from,
 )
 from app.export.tables import json_safe as _clean
@@ -151,7 +152,7 @@ def _check_sounding(session: Session, sounding_id: int, scope: str | None = None
         if owner is not None:
             seen[sounding_id] = owner
     if owner is None or not visible(owner, scope):
-        raise NotFound(f"sounding {sounding_id} not found")
+        raise NotFound(f"sounding {sounding_id} not found", field="sounding_id")
 
 
 def _sounding_owner(session: Session, sounding_id: int) -> str | None:
@@ -282,8 +283,11 @@ _INSERT_KEYED = {
 def stored_plan(session: Session, plan_id: int, scope: str | None = None) -> LaunchPlan:
     """A stored plan, validated by today's rules: a plan stored before a rule
     it breaks (an open polygon ring, a parachute past the bounds) is a
-    PlanError naming the field, not a server error."""
-    body = get(session, PlanRow, plan_id, scope).body
+    PlanError naming the field, not a server error. NotFound names plan_id."""
+    try:
+        body = get(session, PlanRow, plan_id, scope).body
+    except NotFound as exc:
+        raise NotFound(exc.message, field="plan_id") from None
     try:
         return LaunchPlan.model_validate(body)
     except ValidationError as exc:
@@ -305,7 +309,10 @@ def resolve_plan_json(
     if plan_id is not None:
         return stored_plan(session, plan_id, scope).model_dump_json()
     if scenario is not None:
-        return bundled_plan_json(scenario)
+        try:
+            return bundled_plan_json(scenario)
+        except ScenarioNotFound as exc:
+            raise ScenarioNotFound(exc.message, field="scenario") from None
     assert plan is not None  # the one given
     return plan.model_dump_json()
 
@@ -550,7 +557,7 @@ def _stored(
     dialect has no ON CONFLICT, its key was taken; raised again otherwise."""
     sounding_id = values["sounding_id"]
     if error is not None and sounding_id is not None and _sounding_owner(session, sounding_id) is None:
-        raise NotFound(f"sounding {sounding_id} not found")
+        raise NotFound(f"sounding {sounding_id} not found", field="sounding_id")
     if new_id is None:
         kinds = ("study",) if values["kind"] == "study" else ("flight", "ensemble")
         key = values["idempotency_key"]

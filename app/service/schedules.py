@@ -129,7 +129,10 @@ def check(
             named = second if second in cleared and first not in cleared else first
             raise InputError(f"give one of {first} or {second}", field=named)
     if fields.get("plan_id") is not None:
-        svc.get(session, PlanRow, fields["plan_id"], scope)
+        try:
+            svc.get(session, PlanRow, fields["plan_id"], scope)
+        except NotFound as exc:
+            raise NotFound(str(exc), field="plan_id") from exc
     sounding = fields.get("sounding")
     if isinstance(sounding, dict) and "id" in sounding:
         try:

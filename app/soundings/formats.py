@@ -3,4 +3,7 @@
 them as choices without importing the readers (numpy, and numba through the
 atmosphere)."""
 
-FORMATS = ("uwyo-text-list", "uwyo-text-csv", "igra2", "spc", "csv", "json")
+from typing import Literal, get_args
+
+Format = Literal["uwyo-text-list", "uwyo-text-csv", "igra2", "spc", "csv", "json"]
+FORMATS: tuple[str, ...] = get_args(Format)

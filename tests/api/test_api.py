@@ -346,6 +346,33 @@ def test_every_422_carries_a_code_a_client_can_switch_on(env):
         assert field is None or doc["field"].startswith(field), (path, doc)
 
 
+def test_what_a_request_names_and_is_not_there_is_named_by_its_field(env):
+    # A 404 for a plan_id, scenario or sounding_id said which thing, not which field.
+    client, _ = env
+    fast = {"scenario": "weather-balloon-totex-1200"}
+    study = {"parameters": [{"path": "stack.payload.mass_kg", "values": [1.0]}], "metrics": ["lifts_off"]}
+    for route, extra in (
+        ("/v1/simulations", {}),
+        ("/v1/studies", study),
+        ("/v1/inflation", {"targets": {"ascent_rate_m_s": 5.0}}),
+    ):
+        for body, field in (
+            ({"plan_id": 999}, "plan_id"),
+            ({"scenario": "no-such"}, "scenario"),
+            ({"scenario": "no\u0000such"}, "scenario"),  # a 404, or a 422 for the character (inflation's)
+            ({**fast, "sounding_id": 999}, "sounding_id"),
+        ):
+            if route == "/v1/inflation" and field == "sounding_id":
+                continue  # inflation flies no sounding
+            r = client.post(route, json={**body, **extra})
+            assert r.status_code in (404, 422) and r.json()["field"] == field, (route, body, r.text)
+            assert r.status_code == 404 or "\u0000" in body["scenario"], (route, body, r.text)
+    r = client.post("/v1/soundings?format=xml", content=b"a,b\n1,2\n", headers={"content-type": "text/csv"})
+    assert r.status_code == 422 and r.json()["field"] == "query.format" and "'uwyo-text-list'" in r.json()["detail"]
+    r = client.get("/v1/simulations/1/trajectory?format=xls")
+    assert r.status_code == 422 and r.json()["field"] == "query.format" and "^(" not in r.json()["detail"], r.text
+
+
 def test_cancel_and_conflicts(env):
     client, work = env
     sim = client.post("/v1/simulations", json={"scenario": "nasa-reference-zpb", "thermal": False}).json()

@@ -81,8 +81,8 @@ def test_a_schedule_is_created_read_changed_and_deleted(api):
         ({"cron": "R * * * *", "interval_s": None}, "cron"),
         ({"sounding": "newest"}, "sounding"),
         # These named "sounding.literal['latest']" and said it should be 'latest'.
-        ({"sounding": {"id": 0}}, "sounding.by_id.id"),
-        ({"sounding": {"latest_for_station": ""}}, "sounding.by_station.latest_for_station"),
+        ({"sounding": {"id": 0}}, "sounding.id"),
+        ({"sounding": {"latest_for_station": ""}}, "sounding.latest_for_station"),
         ({"sounding": {"station": "OUN"}}, "sounding"),
         ({"notify": "sometimes"}, "notify"),
         ({"scenario": None}, "plan_id"),
@@ -161,6 +161,32 @@ def test_a_repeated_idempotency_key_gives_the_first_schedule(api):
     assert r.status_code == 201 and r.json()["id"] != first.json()["id"]
 
 
+@pytest.mark.parametrize(
+    "change, field, says",
+    [
+        # The union's internal tags leaked: sounding.by_id.id, sounding.by_station..., sounding.latest.
+        ({"sounding": {"id": 0}}, "sounding.id", "greater than or equal to 1"),
+        ({"sounding": {"id": "x"}}, "sounding.id", "valid integer"),
+        ({"sounding": {"latest_for_station": ""}}, "sounding.latest_for_station", "at least 1 character"),
+        ({"sounding": "newest"}, "sounding", '"latest", {"latest_for_station": ID}, {"id": N} or null'),
+        # A NUL was found by the model as a whole, which named the field "body".
+        ({"scenario": "a\u0000b"}, "scenario", "control character U+0000"),
+        ({"webhook_url": "http://x/\u0000"}, "webhook_url", "control character U+0000"),
+        # The pattern's regular expression was the message.
+        ({"webhook_url": "http://user@x/"}, "webhook_url", "no user name or password"),
+        ({"webhook_url": "http://-x/"}, "webhook_url", "host starts with a letter, digit or ["),
+    ],
+)
+def test_a_bad_field_is_named_as_the_client_spells_it(shared_api, change, field, says):
+    client, _ = shared_api
+    r = client.post("/v1/schedules", json={**BODY, **change}, headers=A)
+    problem = r.json()
+    assert r.status_code == 422 and problem["field"] == field, problem
+    assert says in problem["detail"] and problem["detail"].startswith(f"{field}: "), problem
+    assert "Value error" not in problem["detail"] and "^https?" not in problem["detail"], problem
+    assert problem["errors"][0]["field"] == f"body.{field}", problem
+
+
 def test_another_keys_schedule_is_not_found(api):
     client, _ = api
     sid = client.post("/v1/schedules", json=BODY, headers=A).json()["id"]
@@ -181,7 +207,7 @@ def test_another_keys_schedule_is_not_found(api):
     )
     sounding = client.post("/v1/soundings", content=EXAMPLE_SOUNDING, headers={**A, "content-type": "text/csv"})
     r = client.post("/v1/schedules", json={**BODY, "scenario": None, "plan_id": plan.json()["id"]}, headers=B)
-    assert r.status_code == 404, r.text
+    assert r.status_code == 404 and r.json()["field"] == "plan_id", r.text
     r = client.post("/v1/schedules", json={**BODY, "sounding": {"id": sounding.json()["id"]}}, headers=B)
     assert r.status_code == 404 and r.json()["field"] == "sounding.id"
     assert client.get(f"/v1/schedules/{sid}", headers=A).status_code == 200

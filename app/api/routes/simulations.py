@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from fastapi import APIRouter, Query, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import Field, StrictBool
@@ -141,7 +143,7 @@ def delete_simulation(sim_id: PathId, session: DB, who: Who):
     },
 )
 def get_trajectory(
-    sim_id: PathId, session: DB, who: Who, format: str = Query("json", pattern="^(json|csv|geojson|kml)$")
+    sim_id: PathId, session: DB, who: Who, format: Literal["json", "csv", "geojson", "kml"] = Query("json")
 ):
     row = svc.get_job(session, sim_id, SIMULATION_KINDS, "simulation", who.scope)
     result = svc.finished_result(session, row, "simulation", "trajectory")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
@@ -11,6 +13,7 @@ from app.api.openapi import answer, bad_request, problems
 from app.api.responses import SoundingDetail, SoundingList, StoredSounding
 from app.errors import InputError
 from app.service import predictions as svc
+from app.soundings.formats import Format
 from app.store.models import SoundingRow
 
 router = APIRouter(tags=["soundings"])
@@ -71,7 +74,10 @@ SOUNDING_BODY = {
     },
 )
 async def post_sounding(
-    request: Request, session: DB, who: Who, format: str | None = Query(None, description="Format; detected if omitted")
+    request: Request,
+    session: DB,
+    who: Who,
+    format: Annotated[Format | None, Query(description="Format; detected if omitted")] = None,
 ):
     ctype = request.headers.get("content-type", "")
     if ctype.startswith("multipart/form-data"):

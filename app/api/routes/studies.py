@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Literal
 
 from fastapi import APIRouter, Query, Response
 from fastapi.responses import JSONResponse, PlainTextResponse
@@ -170,7 +171,7 @@ def delete_study(study_id: PathId, session: DB, who: Who):
     summary="The study's table as JSON or CSV (one row per point)",
     responses={**TABLE_FORMATS, **RESULT_PROBLEMS},
 )
-def get_study_table(study_id: PathId, session: DB, who: Who, format: str = Query("json", pattern="^(json|csv)$")):
+def get_study_table(study_id: PathId, session: DB, who: Who, format: Literal["json", "csv"] = Query("json")):
     row = svc.get_job(session, study_id, STUDY_KINDS, "study", who.scope)
     table = svc.finished_summary(session, row, "study", "table")
     if format == "csv":
