@@ -21,6 +21,9 @@ log = get_logger("api")
 
 #: Paths behind keys and the rate limit (/health and the docs are not).
 GUARDED = ("/v1", "/api/")
+#: Wrong API keys one client address may send a minute (in a burst of as many) before
+#: its requests are refused with a 429 whatever key they carry.
+AUTH_FAILURES_PER_MINUTE = 10
 
 
 class RateLimiter:
@@ -30,14 +33,22 @@ class RateLimiter:
 
     MAX_CALLERS = 10_000  # buckets kept; the fullest (idle longest) go first
 
-    def __init__(self, per_minute: int):
+    def __init__(self, per_minute: int, clock=time.monotonic):
         self.capacity = float(per_minute)
         self.rate_s = per_minute / 60.0
+        self.clock = clock
         self._buckets: dict[str, tuple[float, float]] = {}  # caller -> (tokens, at monotonic s)
+
+    def peek(self, caller: str, now: float | None = None) -> float:
+        """:meth:`take` without taking: 0 when a token is free, otherwise the seconds until one is."""
+        now = self.clock() if now is None else now
+        tokens, at = self._buckets.get(caller, (self.capacity, now))
+        tokens = min(self.capacity, tokens + (now - at) * self.rate_s)
+        return 0.0 if tokens >= 1.0 else (1.0 - tokens) / self.rate_s
 
     def take(self, caller: str, now: float | None = None) -> float:
         """Take one token: 0 when allowed, otherwise the seconds until one is free."""
-        now = time.monotonic() if now is None else now
+        now = self.clock() if now is None else now
         tokens, at = self._buckets.get(caller, (self.capacity, now))
         tokens = min(self.capacity, tokens + (now - at) * self.rate_s)
         if tokens < 1.0:
@@ -121,7 +132,13 @@ class Guard:
     """Pure ASGI middleware (cheaper per request than ``@app.middleware``):
     413 for a declared body over the limit; on /v1 and /api, 401 without a
     configured key and 429 past the rate limit. Who calls
-    (:class:`app.api.deps.Caller`) goes to ``request.state.caller``."""
+    (:class:`app.api.deps.Caller`) goes to ``request.state.caller``.
+
+    Wrong keys are counted per client address (``auth_failures``, in this
+    process): past :data:`AUTH_FAILURES_PER_MINUTE` every request from that
+    address is a 429 until its bucket refills, whatever key it carries (a
+    right key let through would tell a guesser it had found one). A missing
+    key is not counted (it guesses nothing), nor are other addresses'."""
 
     def __init__(
         self,
@@ -138,6 +155,7 @@ class Guard:
             self.limiter = SharedRateLimiter(rate_limit_per_minute, rate_limit_engine)
         elif rate_limit_per_minute:
             self.limiter = RateLimiter(rate_limit_per_minute)
+        self.auth_failures = RateLimiter(AUTH_FAILURES_PER_MINUTE) if self.keys else None
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
@@ -151,6 +169,18 @@ class Guard:
             return await response(scope, receive, send)
         caller = ANONYMOUS
         if scope["path"].startswith(GUARDED):
+            client = scope.get("client")
+            address = client[0] if client else "?"
+            if self.auth_failures is not None and (locked_s := self.auth_failures.peek(address)):
+                response = error_answer(
+                    scope["path"],
+                    429,
+                    "Too Many Requests",
+                    f"more than {AUTH_FAILURES_PER_MINUTE} wrong API keys a minute from this address; "
+                    f"retry in {math.ceil(locked_s)} s",
+                )
+                response.headers["Retry-After"] = str(math.ceil(locked_s))
+                return await response(scope, receive, send)
             if self.keys:
                 auth = headers.get(b"authorization", b"").decode("latin-1")
                 key = (
@@ -158,6 +188,8 @@ class Guard:
                 )
                 found = self.keys.get(key)
                 if found is None:
+                    if key and self.auth_failures is not None:  # a wrong key, not a missing one
+                        self.auth_failures.take(address)
                     response = error_answer(
                         scope["path"],
                         401,
@@ -168,8 +200,7 @@ class Guard:
                     return await response(scope, receive, send)
                 caller = found
             if self.limiter is not None:
-                client = scope.get("client")
-                wait_s = await self.limiter.wait_s(caller.owner if self.keys else (client[0] if client else "?"))
+                wait_s = await self.limiter.wait_s(caller.owner if self.keys else address)
                 if wait_s:
                     response = error_answer(
                         scope["path"],

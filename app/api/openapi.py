@@ -90,7 +90,8 @@ PROBLEM_DESCRIPTIONS = {
     413: "Payload Too Large: the body is over the service's limit",
     422: "Invalid request: a parameter or the body fails validation (field names it; code invalid_plan for "
     "a field of the plan flown, invalid_input for any other), or what it asks for cannot be done (code says why)",
-    429: "Too Many Requests: over the rate limit; Retry-After says when to try again",
+    429: "Too Many Requests: over the rate limit, or too many wrong API keys from this address; "
+    "Retry-After says when to try again",
 }
 PROBLEM_HEADERS = {
     401: {"WWW-Authenticate": {"description": "Bearer", "required": True, "schema": {"type": "string"}}},
@@ -270,7 +271,8 @@ def declare_api_keys(app: FastAPI, keys_required: bool) -> None:
         document_errors(
             doc,
             keys_required,
-            rate_limited=bool(getattr(settings, "rate_limit_per_minute", 0)),
+            # With keys, wrong ones are limited per address even without a rate limit (app.api.guard).
+            rate_limited=bool(getattr(settings, "rate_limit_per_minute", 0)) or keys_required,
             max_body_bytes=getattr(settings, "max_body_bytes", None),
         )
         doc.setdefault("components", {})["securitySchemes"] = SECURITY_SCHEMES

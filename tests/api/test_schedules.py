@@ -341,6 +341,6 @@ def test_every_schedule_answer_is_the_documented_one(api):
         if p.startswith("/v1/schedules")
         for m, op in ops.items()
         for st in op["responses"]
-        if st not in ("401", "413")  # the Guard's, tested for every route in test_openapi_examples
+        if st not in ("401", "413", "429")  # the Guard's, tested for every route in test_openapi_examples
     }
     assert documented <= seen, sorted(documented - seen)

@@ -151,6 +151,51 @@ def test_without_keys_the_limit_is_per_client_address(tmp_path):
     assert [client.get("/v1/plans").status_code for _ in range(3)] == [200, 200, 429]
 
 
+def test_wrong_api_keys_are_limited_per_client_address():
+    # 200 guesses were 200 x 401: the 401 was answered before any limit.
+    from fastapi.responses import PlainTextResponse
+
+    from app.api.guard import AUTH_FAILURES_PER_MINUTE, Guard
+
+    async def ok(scope, receive, send):
+        await PlainTextResponse("ok")(scope, receive, send)
+
+    guard = Guard(ok, 1000, parse_api_keys(KEYS, ""))
+    clock = [1000.0]
+    guard.auth_failures.clock = lambda: clock[0]
+    guesser = TestClient(guard, client=("203.0.113.7", 40000))
+    other = TestClient(guard, client=("198.51.100.2", 40000))
+    codes = [guesser.get("/v1/plans", headers={"X-API-Key": f"guess-{i}"}).status_code for i in range(200)]
+    assert codes == [401] * AUTH_FAILURES_PER_MINUTE + [429] * (200 - AUTH_FAILURES_PER_MINUTE)
+    locked = guesser.get("/v1/plans", headers={"X-API-Key": "guess-x"})
+    assert locked.status_code == 429 and int(locked.headers["retry-after"]) >= 1, locked.headers
+    assert "wrong API keys" in locked.json()["detail"]
+    # A right key from that address is refused too: let through, it would tell a guesser it had found one.
+    assert guesser.get("/v1/plans", headers=A).status_code == 429
+    # Another address is not locked out, and has a budget of its own.
+    assert other.get("/v1/plans", headers=A).status_code == 200
+    assert other.get("/v1/plans", headers={"X-API-Key": "typo"}).status_code == 401
+    assert other.get("/v1/plans", headers=B).status_code == 200
+    # A missing key guesses nothing: not counted.
+    assert [other.get("/v1/plans").status_code for _ in range(3 * AUTH_FAILURES_PER_MINUTE)] == [401] * 30
+    # The bucket refills: after a minute the address may try again (and its right key works).
+    clock[0] += 60.0
+    assert guesser.get("/v1/plans", headers=A).status_code == 200
+    assert guesser.get("/v1/plans", headers={"X-API-Key": "guess-y"}).status_code == 401
+
+
+def test_without_keys_nothing_counts_as_a_wrong_key():
+    from fastapi.responses import PlainTextResponse
+
+    from app.api.guard import Guard
+
+    async def ok(scope, receive, send):
+        await PlainTextResponse("ok")(scope, receive, send)
+
+    client = TestClient(Guard(ok, 1000, {}))
+    assert {client.get("/v1/plans", headers={"X-API-Key": f"k{i}"}).status_code for i in range(50)} == {200}
+
+
 def test_a_token_bucket_refills_at_the_rate():
     bucket = RateLimiter(60)  # one a second
     assert all(bucket.take("c", now=0.0) == 0.0 for _ in range(60))
