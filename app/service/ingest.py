@@ -32,7 +32,8 @@ from app.errors import SoundingError
 from app.logs import get_logger
 from app.service import outbound
 from app.service import predictions as svc
-from app.soundings import read_sounding
+from app.soundings import Sounding, read_sounding
+from app.soundings.model import same_station
 from app.store.db import write_lock
 from app.store.models import IngestedFileRow, SoundingRow
 
@@ -151,31 +152,63 @@ def sounding_url(template: str, station: str, slot: datetime) -> str:
     return template.format(station=quote(station, safe=""), time=synoptic_time(slot))
 
 
-def fetch_station(
-    session: Session, station: str, slot: datetime, owner: str, *, template: str, timeout_s: float = 10.0
-) -> int | None:
-    """Fetch the station's sounding for ``slot`` and store it as ``owner``'s,
-    unless one of the same station and observation time is stored already.
-    The stored (or already stored) sounding's id; None when the fetch or the
-    file failed (logged: the run then flies the newest one stored)."""
-    url = sounding_url(template, station, slot)
+@dataclass(frozen=True)
+class Fetched:
+    """What fetching a station's sounding gave a schedule's run: the sounding
+    to fly (None: none came, and the run flies the newest stored, or fails
+    saying there is none), why none came, and what the run should warn of."""
+
+    url: str
+    sounding_id: int | None = None
+    error: str | None = None
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Download:
+    """One download of a station's sounding file: the sounding read from it,
+    or why there is none."""
+
+    url: str
+    sounding: Sounding | None
+    error: str | None
+
+
+def download(url: str, station: str, timeout_s: float = 10.0) -> Download:
+    """Fetch and read the sounding file at ``url`` (``station``'s, for the log)."""
     if urlsplit(url).scheme not in ("http", "https"):
         log.warning("sounding URL %s is not http(s); not fetched", url)
-        return None
+        return Download(url, None, "not an http(s) URL")
     answer = outbound.request("GET", url, timeout_s=timeout_s, max_bytes=MAX_FILE_BYTES)
     if answer.error is not None:
         log.warning("sounding of %s: fetching %s failed: %s", station, url, answer.error)
-        return None
+        return Download(url, None, answer.error)
     data = answer.body
     if len(data) > MAX_FILE_BYTES:
         log.warning("sounding of %s: %s is over %d bytes; not stored", station, url, MAX_FILE_BYTES)
-        return None
+        return Download(url, None, f"over {MAX_FILE_BYTES} bytes")
     try:
         parsed = read_sounding(data, None, url)
         parsed.require_flight_levels(url)
     except SoundingError as exc:
         log.warning("sounding of %s: %s", station, exc)
-        return None
+        return Download(url, None, str(exc))
+    return Download(url, parsed, None)
+
+
+def store_download(session: Session, station: str, owner: str, got: Download) -> Fetched:
+    """Store a download's sounding as ``owner``'s, unless one of the same
+    station and observation time is stored already; what the run gets."""
+    if got.sounding is None:
+        return Fetched(got.url, None, got.error)
+    parsed = got.sounding
+    warnings: tuple[str, ...] = ()
+    if not same_station(parsed.station, station):
+        warnings = (
+            f"the sounding fetched for station {station!r} ({got.url}) names station {parsed.station!r}; "
+            "flown as fetched",
+        )
+        log.warning("sounding of %s: %s names station %r", station, got.url, parsed.station)
     existing = session.execute(
         select(SoundingRow.id).where(
             SoundingRow.owner == owner,
@@ -185,8 +218,18 @@ def fetch_station(
     ).scalar_one_or_none()
     session.rollback()
     if existing is not None:
-        return int(existing)
+        return Fetched(got.url, int(existing), None, warnings)
     with write_lock(session):
-        row = svc.store_sounding(session, data, None, url, owner)
-    log.info("sounding of %s: %s stored as sounding %d", station, url, row.id)
-    return int(row.id)
+        row = svc.save_sounding(session, parsed, owner)
+    log.info("sounding of %s: %s stored as sounding %d", station, got.url, row.id)
+    return Fetched(got.url, int(row.id), None, warnings)
+
+
+def fetch_station(
+    session: Session, station: str, slot: datetime, owner: str, *, template: str, timeout_s: float = 10.0
+) -> Fetched:
+    """Fetch the station's sounding for ``slot`` and store it as ``owner``'s
+    (:func:`store_download`): the sounding the run flies, or why none came
+    (logged)."""
+    url = sounding_url(template, station, slot)
+    return store_download(session, station, owner, download(url, station, timeout_s))

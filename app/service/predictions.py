@@ -75,6 +75,11 @@ def store_sounding(
     ``commit`` False leaves it flushed in the caller's transaction."""
     s = read_sounding(data, fmt, source)
     s.require_flight_levels(source)  # refused now, not by every job that flies through it
+    return save_sounding(session, s, owner, commit)
+
+
+def save_sounding(session: Session, s: Sounding, owner: str = "", commit: bool = True) -> SoundingRow:
+    """Store a sounding read already (``store_sounding``'s second half)."""
     buf = io.BytesIO()
     np.savez_compressed(buf, **{k: getattr(s, k) for k in _SOUNDING_ARRAYS})
     row = SoundingRow(
@@ -653,6 +658,8 @@ def run(session: Session, job: SimulationRow) -> ResultRow:
     """Run a claimed job's prediction and build its result row (not stored)."""
     plan = LaunchPlan.model_validate(job.plan)
     env, warnings = job_environment(session, job, plan)
+    # What the run was made with, to say beside the flight's own (a schedule's sounding fetch).
+    warnings = [*(job.spec or {}).get("warnings", []), *warnings]
     # End the read transaction before the flight: a session idle in a transaction for the
     # whole flight holds its snapshot (and, on PostgreSQL, trips idle-session timeouts).
     session.commit()

@@ -22,7 +22,7 @@ from datetime import UTC, datetime, timedelta
 from typing import Any
 
 from croniter import croniter
-from sqlalchemy import select
+from sqlalchemy import func, or_, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -33,6 +33,7 @@ from app.schemas.plan import LaunchOverrides, LaunchSite
 from app.schemas.schedule import ScheduleCreate, ScheduleUpdate
 from app.service import predictions as svc
 from app.service import webhooks
+from app.service.ingest import Fetched
 from app.store import ids
 from app.store import schedules as store
 from app.store.db import write_lock
@@ -344,8 +345,9 @@ def deliveries(session: Session, schedule_id: int, limit: int, offset: int = 0) 
 
 def resolve_sounding(session: Session, row: ScheduleRow) -> int | None:
     """The sounding a run of ``row`` flies through, now: the owner's newest
-    (by observation time, then id; of one station for latest_for_station),
-    the one named, or None (the plan's atmosphere). NotFound when there is none."""
+    (by observation time, then id; of one station for latest_for_station,
+    a number matching with or without leading zeros: 03808 is 3808), the
+    one named, or None (the plan's atmosphere). NotFound when there is none."""
     choice = row.sounding
     if choice is None:
         return None
@@ -354,8 +356,12 @@ def resolve_sounding(session: Session, row: ScheduleRow) -> int | None:
     q = select(SoundingRow.id).where(SoundingRow.owner == row.owner)
     what = "stored sounding"
     if isinstance(choice, dict) and "latest_for_station" in choice:
-        q = q.where(SoundingRow.station == choice["latest_for_station"])
-        what += f" of station {choice['latest_for_station']!r}"
+        station = choice["latest_for_station"]
+        same = SoundingRow.station == station
+        if station.isascii() and station.isdigit():  # a WMO id: the UWYO reader stores 03808 as 3808
+            same = or_(same, func.ltrim(SoundingRow.station, "0") == station.lstrip("0"))
+        q = q.where(same)
+        what += f" of station {station!r}"
     found = session.execute(
         q.order_by(SoundingRow.observed_at.desc().nulls_last(), SoundingRow.id.desc()).limit(1)
     ).scalar_one_or_none()
@@ -364,15 +370,28 @@ def resolve_sounding(session: Session, row: ScheduleRow) -> int | None:
     return int(found)
 
 
-def _run(session: Session, row: ScheduleRow, slot: datetime, now: datetime) -> tuple[dict[str, Any], tuple, bool]:
-    """(the run's column values, its chunks, whether it failed already) for ``row``'s ``slot``."""
+def _run(
+    session: Session, row: ScheduleRow, slot: datetime, now: datetime, fetched: Fetched | None = None
+) -> tuple[dict[str, Any], tuple, bool]:
+    """(the run's column values, its chunks, whether it failed already) for
+    ``row``'s ``slot``; ``fetched``: what fetching its station's sounding gave
+    (the sounding it flies, or why none came, which the run then says)."""
     launch = slot + timedelta(seconds=row.launch_offset_s)
+    notes = list(fetched.warnings) if fetched is not None else []
     try:
+        sounding_id = fetched.sounding_id if fetched is not None else None
+        if sounding_id is None:
+            sounding_id = resolve_sounding(session, row)
+            if fetched is not None and fetched.error is not None:
+                notes.append(
+                    f"fetching {fetched.url} failed ({fetched.error}): flown through sounding {sounding_id}, "
+                    "the newest stored"
+                )
         sub = svc.prepare(
             session,
             plan_id=row.plan_id,
             scenario=row.scenario,
-            sounding_id=resolve_sounding(session, row),
+            sounding_id=sounding_id,
             thermal=row.thermal,
             ensemble=None if row.ensemble is None else EnsembleSpec.model_validate(row.ensemble),
             overrides=_overrides(_fields_of(row), launch),
@@ -380,9 +399,14 @@ def _run(session: Session, row: ScheduleRow, slot: datetime, now: datetime) -> t
             scope=None,  # the plan and sounding were checked against the caller's key when they were named
         )
         assert isinstance(sub, svc.Submission)  # no Idempotency-Key: never an existing job
-        return svc._row_values(sub), sub.chunks, False
+        values = svc._row_values(sub)
+        if notes:  # said beside the flight's own warnings (svc.run)
+            values["spec"] = {**(values["spec"] or {}), "warnings": notes}
+        return values, sub.chunks, False
     except StratoplanError as exc:
         reason, code = f"schedule {row.id}: {exc}", error_info(exc).code
+        if fetched is not None and fetched.error is not None:
+            reason += f" (fetching {fetched.url} failed: {fetched.error})"
     except Exception as exc:  # a bug: fail this run with its reason, never the worker
         log.exception("schedule %d: preparing its run failed", row.id)
         reason, code = f"internal error ({type(exc).__name__}) preparing schedule {row.id}'s run", INTERNAL_ERROR
@@ -409,8 +433,9 @@ def _run(session: Session, row: ScheduleRow, slot: datetime, now: datetime) -> t
     return failed, (), True
 
 
-#: ``fetch(session, station, slot, owner)``: store the station's sounding for the slot, before it resolves.
-Fetch = Callable[[Session, str, datetime, str], object]
+#: ``fetch(session, station, slot, owner)``: store the station's sounding for the slot, before it
+#: resolves; what the run gets of it (app.service.ingest.fetch_station).
+Fetch = Callable[[Session, str, datetime, str], Fetched | None]
 
 
 def fire_one(session: Session, schedule_id: int, version: int, now: datetime, fetch: Fetch | None = None) -> int | None:
@@ -423,13 +448,15 @@ def fire_one(session: Session, schedule_id: int, version: int, now: datetime, fe
         session.rollback()
         return None
     slot, nxt = step(row.interval_s, row.cron, due, now)
+    fetched = None
     if fetch is not None and isinstance(row.sounding, dict) and "latest_for_station" in row.sounding:
         try:
-            fetch(session, row.sounding["latest_for_station"], slot, row.owner)
-        except Exception:  # the run flies the newest sounding stored, or fails saying there is none
+            fetched = fetch(session, row.sounding["latest_for_station"], slot, row.owner)
+        except Exception as exc:  # the run flies the newest sounding stored, or fails saying there is none
             session.rollback()
             log.exception("schedule %d: fetching its sounding failed", schedule_id)
-    run, chunks, failed = _run(session, row, slot, now)
+            fetched = Fetched("its sounding URL", None, f"internal error ({type(exc).__name__}); see the worker log")
+    run, chunks, failed = _run(session, row, slot, now, fetched)
     session.rollback()  # end the reads: the claim starts a write transaction of its own
     try:
         run_id = store.fire(session, schedule_id, version, now, slot, nxt, run, chunks)
@@ -468,9 +495,9 @@ def _once_per_round(fetch: Fetch) -> Fetch:
     """``fetch`` called once per station, slot and owner in a round: schedules
     that share a station's sounding wait for one download (or one timeout of a
     server that is down), not one each."""
-    done: dict[tuple[str, datetime, str], object] = {}
+    done: dict[tuple[str, datetime, str], Fetched | None] = {}
 
-    def once(session: Session, station: str, slot: datetime, owner: str) -> object:
+    def once(session: Session, station: str, slot: datetime, owner: str) -> Fetched | None:
         key = (station, slot, owner)
         if key not in done:
             done[key] = None  # a fetch that raises is not tried again this round either

@@ -158,6 +158,17 @@ def checked_station(station: str | None, source: str = "sounding") -> str | None
     return station or None
 
 
+def same_station(a: str | None, b: str | None) -> bool:
+    """Whether two station identifiers name one station: equal, or both
+    numbers equal but for leading zeros (a WMO id: Camborne's 03808 is stored
+    as 3808 by the UWYO reader)."""
+    if a is None or b is None:
+        return False
+    if a == b:
+        return True
+    return a.isascii() and b.isascii() and a.isdigit() and b.isdigit() and a.lstrip("0") == b.lstrip("0")
+
+
 # Plausible ranges; a value outside is blanked (or its level dropped) with a warning.
 PRESSURE_RANGE_PA = (1.0, 110_000.0)
 TEMPERATURE_RANGE_K = (150.0, MAX_AIR_TEMPERATURE_K)

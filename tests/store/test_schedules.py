@@ -21,7 +21,15 @@ from app.service import ingest, jobs, webhooks
 from app.service import predictions as svc
 from app.service import schedules as sch
 from app.store import schedules as store
-from app.store.models import DeliveryRow, IngestedFileRow, PlanRow, ScheduleRow, SimulationRow, SoundingRow
+from app.store.models import (
+    DeliveryRow,
+    IngestedFileRow,
+    PlanRow,
+    ResultRow,
+    ScheduleRow,
+    SimulationRow,
+    SoundingRow,
+)
 from tests.conftest import SOUNDINGS
 
 T0 = datetime(2026, 6, 1, 11, 0, 0, tzinfo=UTC)
@@ -479,9 +487,85 @@ def test_a_stations_sounding_is_fetched_before_its_schedule_fires(factory, tmp_p
             assert [r.sounding_id for r in runs] == [stored[0].id] * 2 and runs[0].status == "queued"
             failed = s.execute(select(SimulationRow).where(SimulationRow.schedule_id == gone.id)).scalars().first()
             assert failed.status == "failed" and "'XYZ'" in failed.error
+            assert "XYZ.html failed: HTTP 404" in failed.error, failed.error  # why none came, on the run
     finally:
         server.shutdown()
         server.server_close()
+
+
+def _serve(folder):
+    """A file server on ``folder``: (its URL, a function that stops it)."""
+    import functools
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Quiet, directory=str(folder)))
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+
+    def stop():
+        server.shutdown()
+        server.server_close()
+
+    return f"http://127.0.0.1:{server.server_port}", stop
+
+
+def _csv_of(station):
+    from app.api.routes.soundings import EXAMPLE_SOUNDING
+
+    return EXAMPLE_SOUNDING.replace("EXAMPLE,", f"{station},", 1).encode()
+
+
+def test_a_fetched_sounding_is_flown_even_when_it_names_another_station(factory, tmp_path):
+    # KOUN.txt says 72357 in its station column: stored as sounding 1, and every run
+    # failed "no stored sounding of station 'KOUN'".
+    import functools
+
+    (tmp_path / "KOUN.txt").write_bytes(_csv_of("72357"))
+    base, stop = _serve(tmp_path)
+    fetch = functools.partial(ingest.fetch_station, template=base + "/{station}.txt")
+    try:
+        row = _create(factory, interval_s=3600, sounding={"latest_for_station": "KOUN"})
+        with factory() as s:
+            (run_id,) = sch.fire_due(s, T0, fetch=fetch)
+            run = s.get(SimulationRow, run_id)
+            (stored,) = s.execute(select(SoundingRow)).scalars()
+            assert stored.station == "72357" and run.status == "queued" and run.sounding_id == stored.id, run.error
+    finally:
+        stop()
+    assert jobs.work_one(factory, "w1", 60, 3) == run_id
+    with factory() as s:
+        warnings = s.get(ResultRow, run_id).warnings
+    assert any("fetched for station 'KOUN'" in w and "names station '72357'" in w for w in warnings), warnings
+    assert row.id
+
+
+@pytest.mark.parametrize("asked, served", [("03808", "3808"), ("3808", "03808")])
+def test_a_numeric_station_matches_without_its_leading_zeros(factory, tmp_path, asked, served):
+    # Camborne is 03808.txt, and the UWYO reader stores station "3808": latest_for_station
+    # "03808" found no sounding, ever.
+    import functools
+
+    (tmp_path / f"{asked}.txt").write_bytes(_csv_of(served))
+    base, stop = _serve(tmp_path)
+    fetch = functools.partial(ingest.fetch_station, template=base + "/{station}.txt")
+    try:
+        fetched = _create(factory, interval_s=3600, sounding={"latest_for_station": asked})
+        with factory() as s:
+            (run_id,) = sch.fire_due(s, T0, fetch=fetch)
+            run = s.get(SimulationRow, run_id)
+            assert run.status == "queued" and run.sounding_id is not None, run.error
+            assert not (run.spec or {}).get("warnings"), run.spec  # the same station: nothing to warn of
+    finally:
+        stop()
+    # Without a fetch, the stored one is found by the same rule; another number is not.
+    stored = _create(factory, now=T0 + timedelta(hours=2), interval_s=3600, sounding={"latest_for_station": asked})
+    other = _create(factory, now=T0 + timedelta(hours=2), interval_s=3600, sounding={"latest_for_station": "38080"})
+    with factory() as s:
+        runs = {
+            s.get(SimulationRow, i).schedule_id: s.get(SimulationRow, i)
+            for i in sch.fire_due(s, T0 + timedelta(hours=2))
+        }
+    assert runs[stored.id].sounding_id == run.sounding_id and runs[stored.id].status == "queued"
+    assert runs[other.id].status == "failed" and "'38080'" in runs[other.id].error
+    assert fetched.id
 
 
 class _Quiet(http.server.SimpleHTTPRequestHandler):
