@@ -13,12 +13,17 @@ subfolders are passed over.
 
 With ``STRATOPLAN_SOUNDING_URL_TEMPLATE`` set, a schedule that flies the
 latest sounding of a station has it fetched from that URL just before each
-run fires (:func:`fetch_station`).
+run fires (:func:`fetch_station`; the workers' :class:`StationFetcher`
+downloads in threads of its own, each URL once per cool-down).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 import time
+from concurrent import futures
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -162,6 +167,8 @@ class Fetched:
     sounding_id: int | None = None
     error: str | None = None
     warnings: tuple[str, ...] = ()
+    #: When the download this comes from was asked for (UTC); None: at once, as the run fires.
+    asked_at: datetime | None = None
 
 
 @dataclass(frozen=True)
@@ -233,3 +240,104 @@ def fetch_station(
     (logged)."""
     url = sounding_url(template, station, slot)
     return store_download(session, station, owner, download(url, station, timeout_s))
+
+
+#: How long a URL's last download is used before it is fetched again [s]: a URL
+#: that failed is not tried again sooner, and a file fetched is not downloaded
+#: again for every slot of every schedule of its station.
+REFETCH_AFTER_S = 300.0
+#: Downloads under way at once, per worker.
+FETCH_THREADS = 4
+#: A URL not asked for in this long is forgotten [s].
+FORGET_AFTER_S = 86_400.0
+
+
+@dataclass
+class _Url:
+    """A URL's downloads: the last one's outcome (and when it was asked for
+    and finished), and the one under way."""
+
+    last: Download | None = None
+    last_asked_at: datetime | None = None
+    done_at: float = 0.0
+    running: Future | None = None
+    running_asked_at: datetime | None = None
+    used_at: float = 0.0
+
+
+class StationFetcher:
+    """``fetch`` for the housekeeping thread's schedule rounds
+    (:func:`app.service.schedules.fire_due`) that never holds a round on the
+    network. Downloads run in threads of their own (``threads`` at once) and
+    their outcome is kept by URL, so every schedule (and slot, and owner) that
+    needs a URL shares one download:
+
+    - the first time a URL is needed, its download starts and the call
+      answers None: the schedule fires in a later round, once the file (or
+      the failure) is in, at most ``timeout_s`` on; no other schedule waits;
+    - after that the URL's last outcome is used at once, a failure included,
+      and a new download starts in the background once it is
+      ``refetch_after_s`` old: a server that is down costs one timeout per URL
+      per cool-down, in a thread, and no round waits for it again.
+
+    ``clock`` (monotonic seconds), ``utc_now`` and ``download`` are for tests."""
+
+    def __init__(
+        self,
+        template: str,
+        timeout_s: float = 10.0,
+        refetch_after_s: float = REFETCH_AFTER_S,
+        threads: int = FETCH_THREADS,
+        clock=time.monotonic,
+        utc_now=lambda: datetime.now(UTC),
+        download=download,
+    ):
+        self.template, self.timeout_s, self.refetch_after_s = template, timeout_s, refetch_after_s
+        self.clock, self.utc_now, self._download = clock, utc_now, download
+        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="sounding-fetch")
+        self._lock = threading.Lock()
+        self._urls: dict[str, _Url] = {}
+
+    def __call__(self, session: Session, station: str, slot: datetime, owner: str) -> Fetched | None:
+        """What a run of ``owner``'s gets of ``station``'s sounding for ``slot``;
+        None while the URL's first download is under way."""
+        url = sounding_url(self.template, station, slot)
+        got, asked_at = self._outcome(url, station)
+        if got is None:
+            return None
+        return dataclasses.replace(store_download(session, station, owner, got), asked_at=asked_at)
+
+    def _outcome(self, url: str, station: str) -> tuple[Download | None, datetime | None]:
+        now = self.clock()
+        with self._lock:
+            entry = self._urls.setdefault(url, _Url())
+            entry.used_at = now
+            if entry.running is not None and entry.running.done():
+                entry.last, entry.done_at = entry.running.result()
+                entry.last_asked_at, entry.running, entry.running_asked_at = entry.running_asked_at, None, None
+            stale = entry.last is None or now - entry.done_at >= self.refetch_after_s
+            if entry.running is None and stale:
+                entry.running_asked_at = self.utc_now()
+                entry.running = self._pool.submit(self._get, url, station)
+            for old in [u for u, e in self._urls.items() if e.running is None and now - e.used_at > FORGET_AFTER_S]:
+                del self._urls[old]
+            return entry.last, entry.last_asked_at
+
+    def _get(self, url: str, station: str) -> tuple[Download, float]:
+        try:
+            got = self._download(url, station, self.timeout_s)
+        except Exception as exc:  # a bug: the URL's outcome says so, the thread goes on
+            log.exception("sounding of %s: fetching %s failed", station, url)
+            got = Download(url, None, f"internal error ({type(exc).__name__}); see the worker log")
+        return got, self.clock()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Wait for the downloads under way (at most ``timeout_s``); whether there were any."""
+        with self._lock:
+            running = [e.running for e in self._urls.values() if e.running is not None]
+        futures.wait(running, timeout_s)
+        return bool(running)
+
+    def close(self) -> None:
+        """Stop: downloads under way finish in their threads (within their timeout), none start."""
+        self._pool.shutdown(wait=False, cancel_futures=True)

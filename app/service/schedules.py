@@ -453,9 +453,14 @@ def fire_one(session: Session, schedule_id: int, version: int, now: datetime, fe
         try:
             fetched = fetch(session, row.sounding["latest_for_station"], slot, row.owner)
         except Exception as exc:  # the run flies the newest sounding stored, or fails saying there is none
+            fetched = _failed_fetch(session, exc)
+        if fetched is None:  # its download is under way: it fires in a later round, with the file
             session.rollback()
-            log.exception("schedule %d: fetching its sounding failed", schedule_id)
-            fetched = Fetched("its sounding URL", None, f"internal error ({type(exc).__name__}); see the worker log")
+            return None
+        if fetched.asked_at is not None and due <= fetched.asked_at < now:
+            # It waited for its download: its slot is the one that was due when the download was
+            # asked for, so the wait skips none (the next, come meanwhile, fires in the next round).
+            slot, nxt = step(row.interval_s, row.cron, due, fetched.asked_at)
     run, chunks, failed = _run(session, row, slot, now, fetched)
     session.rollback()  # end the reads: the claim starts a write transaction of its own
     try:
@@ -492,16 +497,27 @@ def fire_due(session: Session, now: datetime | None = None, limit: int = 20, fet
 
 
 def _once_per_round(fetch: Fetch) -> Fetch:
-    """``fetch`` called once per station, slot and owner in a round: schedules
-    that share a station's sounding wait for one download (or one timeout of a
-    server that is down), not one each."""
+    """``fetch`` called once per station, slot and owner in a round (a fetch
+    that raises is not tried again this round either). The workers' fetch
+    (app.service.ingest.StationFetcher) shares one download per URL across
+    rounds, slots and owners, and never holds a round; this keeps a plain
+    function, which may, to one call per station and slot."""
     done: dict[tuple[str, datetime, str], Fetched | None] = {}
 
     def once(session: Session, station: str, slot: datetime, owner: str) -> Fetched | None:
         key = (station, slot, owner)
         if key not in done:
-            done[key] = None  # a fetch that raises is not tried again this round either
-            done[key] = fetch(session, station, slot, owner)
+            try:
+                done[key] = fetch(session, station, slot, owner)
+            except Exception as exc:
+                done[key] = _failed_fetch(session, exc)
         return done[key]
 
     return once
+
+
+def _failed_fetch(session: Session, exc: Exception) -> Fetched:
+    """What a run gets of a fetch that raised (a bug: logged with its traceback)."""
+    session.rollback()
+    log.error("fetching a station's sounding failed", exc_info=exc)
+    return Fetched("its sounding URL", None, f"internal error ({type(exc).__name__}); see the worker log")

@@ -12,7 +12,6 @@ logged and the next round goes on.
 
 from __future__ import annotations
 
-import functools
 import random
 import threading
 import time
@@ -52,7 +51,8 @@ class Housekeeper:
         self._next_sweep = time.monotonic()
         self._next_scan = time.monotonic()
         template = settings.sounding_url_template
-        self.fetch = functools.partial(ingest.fetch_station, template=template) if template else None
+        # Downloads in threads of its own: a sounding server that never answers holds up no round.
+        self.fetch = ingest.StationFetcher(template) if template else None
 
     def start(self) -> None:
         for thread in self._threads:
@@ -60,6 +60,8 @@ class Housekeeper:
 
     def stop(self, timeout_s: float = 30.0) -> None:
         self._stop.set()
+        if self.fetch is not None:
+            self.fetch.close()
         deadline = time.monotonic() + timeout_s
         for thread in self._threads:
             if thread.ident is not None:  # started
@@ -80,8 +82,11 @@ class Housekeeper:
             pause, wait = _RETRY_S, self.round_s
 
     def round(self) -> None:
-        """One round of both, in turn (``python -m app.worker --once``)."""
+        """One round of both, in turn (``python -m app.worker --once``): the
+        schedules waiting for a station's sounding fire once it is in."""
         self.schedule_round()
+        if self.fetch is not None and self.fetch.wait(self.fetch.timeout_s + 5.0):
+            self.schedule_round()
         self.delivery_round()
 
     def schedule_round(self) -> None:

@@ -573,6 +573,95 @@ class _Quiet(http.server.SimpleHTTPRequestHandler):
         pass
 
 
+class _DeadSource:
+    """A sounding server that is down, as the fetcher's download sees it: each
+    download is counted and holds its thread until released, then fails."""
+
+    def __init__(self):
+        self.calls: list[str] = []
+        self.release = threading.Event()
+
+    def __call__(self, url, station, timeout_s):
+        self.calls.append(url)
+        self.release.wait(30)
+        return ingest.Download(url, None, f"no complete answer within {timeout_s:g} s")
+
+
+def test_a_dead_sounding_source_holds_up_no_schedule_and_loses_no_slot(factory):
+    # Each fetch waited its 10 s timeout, one after another, in the one housekeeping
+    # thread: an every-minute cron schedule that needs no fetch fired 48 s late, and an
+    # interval-10 s schedule skipped 4 slots.
+    dead = _DeadSource()
+    clock, wall = [0.0], [T0]
+    fetcher = ingest.StationFetcher(
+        "http://soundings.invalid/{station}.txt", clock=lambda: clock[0], utc_now=lambda: wall[0], download=dead
+    )
+    try:
+        cron = _create(factory, now=T0 - timedelta(minutes=1), cron="* * * * *")  # due at T0, needs no fetch
+        fast = _create(factory, interval_s=10, sounding={"latest_for_station": "OUN"})  # slots T0, T0+10 s, ...
+        later = _create(factory, now=T0 + timedelta(seconds=3), interval_s=3600, sounding={"latest_for_station": "OUN"})
+        with factory() as s:
+            first = sch.fire_due(s, T0, fetch=fetcher)
+        # The round did not wait for the download, which is still under way: the cron schedule fired.
+        assert not dead.release.is_set() and [r[0] for r in _runs(factory, cron.id)] == [T0]
+        assert len(first) == 1 and _runs(factory, fast.id) == [] and _runs(factory, later.id) == []
+        dead.release.set()
+        fetcher.wait(30)
+        wall[0], clock[0] = T0 + timedelta(seconds=3), 3.0
+        with factory() as s:
+            sch.fire_due(s, wall[0], fetch=fetcher)
+        # Both OUN schedules (other slots, one URL) shared that one download; the failure is on the runs,
+        # and the slot due when it was asked for fired (none skipped for the wait).
+        assert dead.calls == ["http://soundings.invalid/OUN.txt"]
+        for row, slot in ((fast, T0), (later, T0 + timedelta(seconds=3))):
+            ((at, status, error, _),) = _runs(factory, row.id)
+            assert at == slot and status == "failed" and "no stored sounding of station 'OUN'" in error
+            assert "OUN.txt failed: no complete answer within 10 s" in error, error
+        # Within the cool-down the failed URL is not tried again, and the next slot fires in its round.
+        for k in (1, 2, 3):
+            wall[0], clock[0] = T0 + timedelta(seconds=10 * k), 10.0 * k
+            with factory() as s:
+                sch.fire_due(s, wall[0], fetch=fetcher)
+        assert [r[0] for r in _runs(factory, fast.id)] == [T0 + timedelta(seconds=10 * k) for k in range(4)]
+        assert len(dead.calls) == 1
+        # Past it, the URL is fetched again in the background; the round goes on with the last outcome.
+        wall[0], clock[0] = T0 + timedelta(seconds=40), 40.0 + ingest.REFETCH_AFTER_S
+        with factory() as s:
+            sch.fire_due(s, wall[0], fetch=fetcher)
+        fetcher.wait(30)
+        assert len(dead.calls) == 2 and _runs(factory, fast.id)[-1][0] == T0 + timedelta(seconds=40)
+    finally:
+        dead.release.set()
+        fetcher.close()
+
+
+def test_a_source_that_accepts_and_never_answers_fails_the_fetch_not_the_round(factory):
+    import socket
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(8)  # connections complete in the backlog; nothing ever reads or answers them
+    port = listener.getsockname()[1]
+    fetcher = ingest.StationFetcher(f"http://127.0.0.1:{port}/{{station}}.txt", timeout_s=0.5)
+    try:
+        cron = _create(factory, now=T0 - timedelta(minutes=1), cron="* * * * *")
+        fetching = _create(factory, interval_s=3600, sounding={"latest_for_station": "OUN"})
+        with factory() as s:
+            sch.fire_due(s, T0, fetch=fetcher)
+        assert len(_runs(factory, cron.id)) == 1  # at once, whatever the download does
+        for _ in range(100):  # until the download has given up (its timeout), then the run fires
+            fetcher.wait(5)
+            with factory() as s:
+                sch.fire_due(s, T0 + timedelta(seconds=1), fetch=fetcher)
+            if _runs(factory, fetching.id):
+                break
+        ((_, status, error, _),) = _runs(factory, fetching.id)
+        assert status == "failed" and "no complete answer within 0.5 s" in error, error
+    finally:
+        fetcher.close()
+        listener.close()
+
+
 def test_schedules_sharing_a_station_wait_for_one_fetch_a_round(factory):
     # Five schedules on one station, its server down: each fetch may take its
     # whole 10 s timeout, and the round once waited for all five.
