@@ -185,19 +185,6 @@ KEY = "9f8e7d6c5b4a39281706f5e4d3c2b1a0" * 3  # over 64 characters: not a key na
             {"STRATOPLAN_API_KEYS": f"ops:{KEY[:32]}", "STRATOPLAN_SOUNDING_DIR_OWNER": KEY[:32]},
             "STRATOPLAN_SOUNDING_DIR_OWNER",
         ),
-    ],
-)
-def test_a_bad_key_setting_never_shows_a_key(monkeypatch, env, says):
-    for k, v in env.items():
-        monkeypatch.setenv(k, v)
-    with pytest.raises(SettingsError) as exc:
-        load_settings()
-    assert says in str(exc.value) and KEY[:32] not in str(exc.value), exc.value
-
-
-@pytest.mark.parametrize(
-    "env, says",
-    [
         # Both started, and then every run logged a KeyError, or the folder's soundings went to no key.
         (
             {"STRATOPLAN_SOUNDING_URL_TEMPLATE": "https://h.example/{station}/{date}.txt"},
@@ -209,12 +196,12 @@ def test_a_bad_key_setting_never_shows_a_key(monkeypatch, env, says):
         ),
     ],
 )
-def test_a_setting_the_workers_could_not_use_stops_the_start(monkeypatch, env, says):
+def test_a_bad_setting_stops_the_start_and_never_shows_a_key(monkeypatch, env, says):
     for k, v in env.items():
         monkeypatch.setenv(k, v)
     with pytest.raises(SettingsError) as exc:
         load_settings()
-    assert says in str(exc.value), exc.value
+    assert says in str(exc.value) and KEY[:32] not in str(exc.value), exc.value
 
 
 @pytest.mark.parametrize(
