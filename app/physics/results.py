@@ -157,6 +157,11 @@ class SimulationResult:
     lifted_off: bool = True
     launch_time_unix_s: float = 0.0
     """When t = 0 is [s since 1970-01-01 UTC]."""
+    launch_lift_kg: tuple[float, float] | None = None
+    """(gross, free) lift of the whole stack on the pad [kg-force]: the
+    balloons' buoyancy and the kernel's net vertical force, over g0 (as
+    :func:`app.physics.equilibrium.stack_lift` weighs them); None when not
+    recorded."""
 
     def body(self, name: str) -> BodyTrajectory | None:
         for b in self.bodies:

@@ -25,6 +25,7 @@ from .packing import absolute_tolerances, initial_state, pack_options, pack_stac
 from .results import BalloonSeries, BodyTrajectory, FlightEvent, SimulationResult
 from .sun import SunTable
 from .system import (
+    BALLOON_TYPES,
     Ballast,
     Component,
     FlightSystem,
@@ -231,6 +232,9 @@ def simulate(
         y0[base + L.S_TGAS] = y0[base + L.S_TFILM] = aux0[i, L.A_TAIR]
     opts1[L.O_APEX_ARMED] = 1.0 if (system.release is None and _has_float_balloon(comps)) else 0.0
     net = K.net_vertical_force(y0, cfg, flags, environment.packed, z0, inv_dz, opts1)
+    aux1 = K.diagnostics(y0, cfg, flags, environment.packed, z0, inv_dz, opts1)  # with the gas at the air's T
+    gross = sum(float(aux1[i, L.A_BUOY]) for i, c in enumerate(comps) if isinstance(c, BALLOON_TYPES))
+    pad_lift = (gross / STANDARD_GRAVITY, float(net) / STANDARD_GRAVITY)
     over = [
         c.name for i, c in enumerate(comps) if isinstance(c, LatexBalloon) and aux0[i, L.A_DIAM] >= c.burst_diameter_m
     ]
@@ -257,7 +261,13 @@ def simulate(
         )
         body = _assemble("payload", [seg], comps, system, options, environment)
         return SimulationResult(
-            (body,), (), tuple(warnings), models, lifted_off=False, launch_time_unix_s=system.launch_time_unix_s
+            (body,),
+            (),
+            tuple(warnings),
+            models,
+            lifted_off=False,
+            launch_time_unix_s=system.launch_time_unix_s,
+            launch_lift_kg=pad_lift,
         )
 
     t_limit = options.max_duration_s
@@ -337,7 +347,12 @@ def simulate(
                     "standard lapse rates above"
                 )
     return SimulationResult(
-        tuple(bodies), tuple(events), tuple(warnings), models, launch_time_unix_s=system.launch_time_unix_s
+        tuple(bodies),
+        tuple(events),
+        tuple(warnings),
+        models,
+        launch_time_unix_s=system.launch_time_unix_s,
+        launch_lift_kg=pad_lift,
     )
 
 

@@ -411,7 +411,7 @@ def run_plan(
         *fm.warnings,
         *_ascent_rate_warnings(plan, metrics),
         *_hold_end_warnings(result, metrics),
-        *(_free_lift_warnings(system, env, plan.launch_site.elevation_m) if result.lifted_off else []),
+        *(_free_lift_warnings(system, result) if result.lifted_off else []),
     )
     return Prediction(plan, system, result, metrics, all_warnings, verdict)
 
@@ -431,21 +431,23 @@ def _plan_wind_top_warnings(plan: S.LaunchPlan, env: Environment, result) -> lis
     ]
 
 
-def _free_lift_warnings(system: FlightSystem, env: Environment, site_m: float) -> list[str]:
+def _free_lift_warnings(system: FlightSystem, result: SimulationResult) -> list[str]:
     """A free lift inside the fill's own weighing error: the ensemble draws the
     gas with ``gas_mass_sigma_fraction`` (1 %: a neck lift weighed to 20-50 g),
     and 1 % of the gas is 1 % of the gross lift, so a free lift under two of
     those may not leave the ground, and climbs slowly if it does."""
     from app.schemas.ensemble import EnsembleSpec
 
-    lift = eq.stack_lift(system.stack, env, site_m)
+    if result.launch_lift_kg is None:
+        return []
+    gross_kg, free_kg = result.launch_lift_kg
     sigma = EnsembleSpec.model_fields["gas_mass_sigma_fraction"].default
-    if not 0.0 < lift.free_lift_kg < 2.0 * sigma * lift.gross_lift_kg:
+    if not 0.0 < free_kg < 2.0 * sigma * gross_kg:
         return []
     latex = any(isinstance(c, LatexBalloon) for c in system.stack.components)
     return [
-        f"the stack's free lift at launch is {lift.free_lift_kg * 1000.0:.0f} g, {lift.free_lift_kg / lift.gross_lift_kg:.2%} of "
-        f"its {lift.gross_lift_kg:.2f} kg gross lift: inside two standard deviations of a fill weighed to "
+        f"the stack's free lift at launch is {free_kg * 1000.0:.0f} g, {free_kg / gross_kg:.2%} of "
+        f"its {gross_kg:.2f} kg gross lift: inside two standard deviations of a fill weighed to "
         f"{sigma:.0%} of its gas, so it may not leave the ground, and climbs slowly if it does"
         + (" (a latex balloon may then float unburst)" if latex else "")
         + "; add free lift, or check P(GO) with --ensemble"

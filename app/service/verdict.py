@@ -480,12 +480,12 @@ def _sounding_fit(metrics: dict, plan, result, environment: Environment) -> list
 def _widest_wind_gap(levels_m: tuple[float, ...], low_m: float, high_m: float) -> tuple[float, float, float] | None:
     """(lower, upper, length flown) of the stretch between consecutive wind
     levels of which the flight, from ``low_m`` to ``high_m``, crosses the most."""
-    best = None
-    for a, b in zip(levels_m, levels_m[1:], strict=False):
-        crossed = min(b, high_m) - max(a, low_m)
-        if crossed > 0.0 and (best is None or crossed > best[2]):
-            best = (a, b, crossed)
-    return best
+    z = np.asarray(levels_m)
+    if len(z) < 2:
+        return None
+    crossed = np.minimum(z[1:], high_m) - np.maximum(z[:-1], low_m)
+    k = int(np.argmax(crossed))
+    return (float(z[k]), float(z[k + 1]), float(crossed[k])) if crossed[k] > 0.0 else None
 
 
 def _flight_top_m(metrics: dict, result) -> float | None:

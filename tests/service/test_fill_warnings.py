@@ -42,3 +42,20 @@ def test_a_free_lift_inside_the_fill_s_weighing_error_is_warned():
     assert len(said) == 1 and "is 5 g, 0.2" in said[0] and "float unburst" in said[0], pred.warnings
     for name in ("paper-exp2-single", "weather-balloon-totex-1200", "nasa-reference-zpb"):
         assert not [w for w in P.run_plan(scenarios.load_plan(name), thermal=False).warnings if "free lift at" in w]
+
+
+def test_the_flight_s_pad_lift_is_the_force_balance_s():
+    # One implementation: the free-lift warning reads the kernel's own pad lift,
+    # which must be what equilibrium.stack_lift (the lift report's) weighs.
+    import pytest
+
+    from app.physics import equilibrium as eq
+
+    for name in ("paper-exp1-dual", "nasa-reference-zpb", "weather-balloon-totex-1200"):
+        plan = scenarios.load_plan(name)
+        env = P.build_environment(plan)
+        lift = eq.stack_lift(P.build_system(plan, env).stack, env, plan.launch_site.elevation_m)
+        gross, free = P.run_plan(plan, thermal=False).result.launch_lift_kg
+        assert gross == pytest.approx(lift.gross_lift_kg, rel=1e-9) and free == pytest.approx(
+            lift.free_lift_kg, rel=1e-9
+        )
