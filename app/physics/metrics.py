@@ -139,9 +139,11 @@ def _sunset(m: dict[str, Any], body: BodyTrajectory, after_s: float, sunlit_mode
     after = t >= after_s
     a = int(np.argmax(after))
     nights: list[tuple[float, float, int, int]] = []  # (sunset time, altitude before it, first index, end index)
+    in_dark = False  # the float starts in a night the flight saw no sunset of
     if not lit[a]:
         set_before = np.nonzero(lit[:a] & ~lit[1 : a + 1])[0]
         k = a
+        in_dark = not len(set_before)
         night = (float(t[int(set_before[-1]) + 1]) if len(set_before) else float(t[a]), float(z[a]), k)
     else:
         night = None
@@ -178,6 +180,7 @@ def _sunset(m: dict[str, Any], body: BodyTrajectory, after_s: float, sunlit_mode
     m["night_to_sunrise"] = bool(last_end < len(t) or m["landed_at_night"])
     m["last_night_loss_m"] = nights[-1][1] - lows[-1]
     m[_REPORTED_IS_LAST] = worst == len(nights) - 1
+    m[_REPORTED_FROM_APEX] = in_dark and worst == 0
 
 
 def _isothermal_sunset(m: dict[str, Any], body: BodyTrajectory, after_s: float, launch_unix_s: float) -> None:
@@ -203,6 +206,8 @@ def _isothermal_sunset(m: dict[str, Any], body: BodyTrajectory, after_s: float, 
 
 #: Whether the night the metrics report is the last one (for the warning; not a metric).
 _REPORTED_IS_LAST = "_reported_night_is_last"
+#: Whether that night began before the float (a launch in the dark): it is counted from the apex.
+_REPORTED_FROM_APEX = "_reported_night_from_apex"
 
 #: A floating body that sinks more than this after sunset is warned about [m].
 NIGHT_LOSS_WARN_M = 1000.0
@@ -216,8 +221,10 @@ def _night_warning(m: dict[str, Any]) -> str | None:
     if loss <= NIGHT_LOSS_WARN_M and not landed:
         return None
     when = m["sunset_time_s"] / 3600.0
+    apex = bool(m.get(_REPORTED_FROM_APEX))
     fate = (
-        f"and lands at night, {(m['payload_landing_time_s'] - m['sunset_time_s']) / 3600.0:.1f} h after sunset"
+        f"and lands at night, {(m['payload_landing_time_s'] - m['sunset_time_s']) / 3600.0:.1f} h after "
+        + ("its apex" if apex else "sunset")
         if landed and m.get("payload_landing_time_s") is not None
         else f"to {m['night_min_altitude_m']:.0f} m before sunrise"
         if m.get("night_to_sunrise") or not m.get(_REPORTED_IS_LAST, True)
@@ -230,7 +237,12 @@ def _night_warning(m: dict[str, Any]) -> str | None:
         else "a zero-pressure balloon needs ballast to hold its altitude through the night (a ballast component "
         "with hold_altitude_m or drop_at_sunset_kg), or a flight that ends before sunset"
     )
-    return f"payload: after sunset ({when:.1f} h after launch) the float sinks {loss:.0f} m {fate}, {remedy}"
+    since = (
+        f"from its float apex in the dark ({when:.1f} h after a launch in the night)"
+        if apex
+        else f"after sunset ({when:.1f} h after launch)"
+    )
+    return f"payload: {since} the float sinks {loss:.0f} m {fate}, {remedy}"
 
 
 def compute_metrics(result: SimulationResult, system: FlightSystem) -> FlightMetrics:
@@ -323,6 +335,7 @@ def compute_metrics(result: SimulationResult, system: FlightSystem) -> FlightMet
         m["ballast_dropped_kg"] = float(sum(b[0] - b[-1] for b in carried))
     night = _night_warning(m)
     m.pop(_REPORTED_IS_LAST, None)
+    m.pop(_REPORTED_FROM_APEX, None)
     if night is not None:
         warnings.append(night)
     return FlightMetrics(**m, warnings=tuple(warnings))

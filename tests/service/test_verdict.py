@@ -616,3 +616,20 @@ def library_plan(name, **options):
     d = json.loads(scenarios.load_plan(name).model_dump_json())
     d["options"].update(options)
     return parse_plan(json.dumps(d))
+
+
+def test_a_float_launched_in_the_dark_is_not_said_to_sink_after_sunset():
+    # paper-exp2-single launched at 22:00 local with 20 g of free lift: its apex
+    # comes 0.1 h after launch, in the dark, and the warning said "after sunset
+    # (0.1 h after launch)", hours after the sun had set.
+    d = json.loads(scenarios.load_plan("paper-exp2-single").model_dump_json())
+    d["launch_time_utc"] = "2025-05-15T14:00:00Z"
+    bb = next(c for c in d["stack"] if c["type"] == "zero_pressure")
+    bb["free_lift_kg"] = 0.02
+    pred = plans.run_plan(parse_plan(json.dumps(d)))
+    said = [w for w in pred.warnings if " the float sinks " in w]
+    assert len(said) == 1 and said[0].startswith("payload: from its float apex in the dark ("), said
+    assert "after sunset" not in said[0] and "h after its apex" in said[0]
+    # A float that meets its sunset at float still says so (paper-exp1-dual).
+    exp1 = plans.run_plan(scenarios.load_plan("paper-exp1-dual"))
+    assert any(w.startswith("payload: after sunset (10.1 h after launch)") for w in exp1.warnings)
