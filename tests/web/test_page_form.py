@@ -27,6 +27,15 @@ def _visible_text(driver, element_id: str) -> str | None:
     )
 
 
+def _opened(chromium_driver_factory, base: str, sim_id: int, then: str = ""):
+    """A browser on ``/?simulation=ID``, once the page has drawn that simulation
+    (and ``then``, a CSS selector inside it, if given)."""
+    driver = chromium_driver_factory()
+    open_page(driver, base, f"?simulation={sim_id}")
+    wait_css(driver, f"body[data-simulation='{sim_id}'] {then}".strip())
+    return driver
+
+
 @pytest.fixture(scope="module")
 def jobs(service):
     base, _ = service
@@ -48,9 +57,7 @@ def test_the_form_is_set_to_the_simulation_opened(service, jobs, chromium_driver
 
     base, _ = service
     moved, plain, ensemble = jobs
-    driver = chromium_driver_factory()
-    open_page(driver, base, f"?simulation={moved['id']}")
-    wait_css(driver, f"body[data-simulation='{moved['id']}'] #plan-form[data-from='{moved['id']}']")
+    driver = _opened(chromium_driver_factory, base, moved["id"], f"#plan-form[data-from='{moved['id']}']")
     # Its plan (not the menu's first), its thermal model; the launch time it moved, the site it kept.
     assert _value(driver, "plan") == "scenario:paper-exp2-single"
     assert _value(driver, "thermal") == "false" and _value(driver, "members") == "0"
@@ -141,9 +148,7 @@ def test_the_offline_map_shows_land_sea_and_a_graticule(service, jobs, chromium_
 
     base, _ = service
     _, plain, _ = jobs
-    driver = chromium_driver_factory()
-    open_page(driver, base, f"?simulation={plain['id']}")
-    wait_css(driver, f"body[data-simulation='{plain['id']}']")
+    driver = _opened(chromium_driver_factory, base, plain["id"])
     wait_css(driver, "#map .leaflet-land-pane canvas")
     # The English Midlands and the North Sea, off the track and the graticule (whole degrees here).
     driver.execute_script("state.map.setView([53, 1], 7, { animate: false })")
@@ -184,9 +189,7 @@ def test_labels_sit_beside_markers_and_a_flight_aloft_shows_its_end(service, job
 
     base, _ = service
     moved, _, _ = jobs
-    driver = chromium_driver_factory()
-    open_page(driver, base, f"?simulation={moved['id']}")
-    wait_css(driver, f"body[data-simulation='{moved['id']}']")
+    driver = _opened(chromium_driver_factory, base, moved["id"])
     assert not any(e["kind"] == "landing" for e in moved["events"])
     landing = driver.find_element(By.ID, "landing").text
     assert landing.startswith("payload does not land: still aloft when the simulation ends, 2025-05-15T"), landing
